@@ -9,6 +9,7 @@ void BindGeometry(pybind11::module_& m);  // SO3, SE3, Sim3
 void BindCamera(pybind11::module_& m);    // PinholeCamera, KITTI boxes
 void BindFeatures(pybind11::module_& m);  // OrbExtractor, descriptor matching
 void BindOptimization(pybind11::module_& m);  // optimize_pose
+void BindMot(pybind11::module_& m);           // linear_assignment, SortTracker, labels
 void BindSystem(pybind11::module_& m);        // Config, System
 
 }  // namespace motslam::bindings

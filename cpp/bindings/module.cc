@@ -11,5 +11,6 @@ PYBIND11_MODULE(_core, m) {
   motslam::bindings::BindCamera(m);
   motslam::bindings::BindFeatures(m);
   motslam::bindings::BindOptimization(m);
+  motslam::bindings::BindMot(m);
   motslam::bindings::BindSystem(m);
 }
