@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -161,6 +162,16 @@ py::array_t<std::int32_t> brute_force(py::handle d1, py::handle d2, py::handle a
         require_array(angles2, "angles2", {B.shape(0)}, "(N2,) with N2 = len(descriptors2)");
     const auto r1 = a1.unchecked<1>();
     const auto r2 = a2.unchecked<1>();
+    for (py::ssize_t i = 0; i < A.shape(0); ++i) {
+      if (!std::isfinite(static_cast<float>(r1(i)))) {
+        throw py::value_error("angles1: expected finite values (degrees)");
+      }
+    }
+    for (py::ssize_t i = 0; i < B.shape(0); ++i) {
+      if (!std::isfinite(static_cast<float>(r2(i)))) {
+        throw py::value_error("angles2: expected finite values (degrees)");
+      }
+    }
     for (py::ssize_t i = 0; i < A.shape(0); ++i) {
       k1.emplace_back(0.f, 0.f, 31.f, static_cast<float>(r1(i)));
     }

@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -27,6 +28,8 @@ struct PyStepResult {
   std::string tracking_state;
   int num_tracked = 0;
   bool is_keyframe = false;
+  std::vector<TrackedObject> objects;
+  int num_object_keypoints = 0;
 };
 
 std::string dtype_of(const py::array& a) { return py::str(a.dtype()).cast<std::string>(); }
@@ -112,7 +115,9 @@ cv::Mat instance_map(py::handle obj, const PinholeCamera& cam, int n) {
   cv::Mat out(cam.height(), cam.width(), CV_32SC1, cv::Scalar(0));
   if (a.ndim() == 3 && a.dtype().kind() == 'b' && a.shape(0) == n && a.shape(1) == cam.height() &&
       a.shape(2) == cam.width()) {
-    auto m = py::array_t<bool, py::array::c_style>::ensure(a).unchecked<3>();
+    // The converted array must outlive its view (a temporary would be freed at the ';').
+    const auto mask_array = py::array_t<bool, py::array::c_style>::ensure(a);
+    auto m = mask_array.unchecked<3>();
     // The earlier (higher-score) detection keeps an overlapped pixel.
     for (int k = n - 1; k >= 0; --k)
       for (int v = 0; v < cam.height(); ++v)
@@ -122,8 +127,9 @@ cv::Mat instance_map(py::handle obj, const PinholeCamera& cam, int n) {
   }
   if (a.ndim() == 2 && (a.dtype().kind() == 'i' || a.dtype().kind() == 'u') &&
       a.shape(0) == cam.height() && a.shape(1) == cam.width()) {
-    auto m = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(a)
-                 .unchecked<2>();
+    const auto ids =
+        py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(a);
+    auto m = ids.unchecked<2>();
     for (int v = 0; v < cam.height(); ++v)
       for (int u = 0; u < cam.width(); ++u) out.at<std::int32_t>(v, u) = m(v, u);
     return out;
@@ -149,6 +155,13 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
     d.labels = Eigen::VectorXi::Zero(n);
   } else {
     const Eigen::VectorXd l = vector_or_empty(labels, "labels");
+    // Class ids are small integers; anything else (NaN, 1.7, 1e20) is refused, not truncated.
+    for (Eigen::Index i = 0; i < l.size(); ++i) {
+      if (!std::isfinite(l(i)) || l(i) != std::round(l(i)) || std::abs(l(i)) > 1e6) {
+        throw py::value_error("labels: expected integer class ids, got " +
+                              std::to_string(l(i)) + " at index " + std::to_string(i));
+      }
+    }
     d.labels = l.cast<int>();
   }
   if (boxes3d.is_none()) {
@@ -170,6 +183,8 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   out.tracking_state = r.tracking_state;
   out.num_tracked = r.num_tracked;
   out.is_keyframe = r.is_keyframe;
+  out.objects = r.objects;
+  out.num_object_keypoints = r.num_object_keypoints;
   return out;
 }
 
@@ -212,6 +227,14 @@ py::array_t<std::int64_t> ids_array(const std::vector<long>& ids) {
 }  // namespace
 
 void BindSystem(py::module_& m) {
+  m.def(
+      "set_num_threads", [](int n) { cv::setNumThreads(n); }, py::arg("n"),
+      "Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own "
+      "work and Ceres run single-threaded, so results do not depend on it.");
+  m.def(
+      "get_num_threads", []() { return cv::getNumThreads(); },
+      "Threads of the engine's OpenCV (cv::getNumThreads).");
+
   py::class_<Config> config(m, "Config", R"doc(
 Settings of the SLAM system. Config(**kwargs) sets any of the attributes below, e.g.
 Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are ORB-SLAM3's.)doc");
@@ -273,6 +296,12 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
       .def_readwrite("local_map_neighbours", &Config::local_map_neighbours)
       .def_readwrite("keyframe_ratio", &Config::keyframe_ratio)
       .def_readwrite("keyframe_ratio_mono", &Config::keyframe_ratio_mono)
+      .def_readwrite("keyframe_min_frames", &Config::keyframe_min_frames,
+                     "Least frames between keyframes (with depth).")
+      .def_readwrite("keyframe_min_frames_mono", &Config::keyframe_min_frames_mono,
+                     "Least frames between keyframes (mono).")
+      .def_readwrite("keyframe_urgent_ratio_mono", &Config::keyframe_urgent_ratio_mono,
+                     "Mono: a keyframe regardless of the spacing below this tracked fraction.")
       .def_readwrite("close_tracked_min", &Config::close_tracked_min)
       .def_readwrite("close_untracked_min", &Config::close_untracked_min)
       .def_readwrite("keyframe_min_new_points", &Config::keyframe_min_new_points)
@@ -281,17 +310,74 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                      "Fuse new keyframes' points with their neighbours' (SearchInNeighbors).")
       .def_readwrite("covisibility_min_weight", &Config::covisibility_min_weight)
       .def_readwrite("max_local_keyframes_ba", &Config::max_local_keyframes_ba)
+      .def_readwrite("max_fixed_keyframes_ba", &Config::max_fixed_keyframes_ba,
+                     "Fixed keyframes in local BA (< 0: twice the free ones).")
       .def_readwrite("ba_iterations_robust", &Config::ba_iterations_robust)
       .def_readwrite("ba_iterations_refine", &Config::ba_iterations_refine)
       .def_readwrite("cull_found_ratio", &Config::cull_found_ratio)
       .def_readwrite("cull_min_observations", &Config::cull_min_observations)
-      .def_readwrite("keyframe_redundancy", &Config::keyframe_redundancy);
+      .def_readwrite("keyframe_redundancy", &Config::keyframe_redundancy)
+      .def_readwrite("prior_check_ratio", &Config::prior_check_ratio,
+                     "Motion-model inliers below this fraction of the last frame's trigger the "
+                     "prior check (<= 0: off).")
+      .def_readwrite("depth_check_tolerance", &Config::depth_check_tolerance,
+                     "Relative depth error beyond which an inlier disagrees with its depth.")
+      .def_readwrite("depth_check_max_fraction", &Config::depth_check_max_fraction,
+                     "Largest fraction of depth-disagreeing inliers accepted.")
+      .def_readwrite("relocalization_margin", &Config::relocalization_margin)
+      .def_readwrite("relocalization_keyframes", &Config::relocalization_keyframes,
+                     "Keyframes tried when relocalising (reference, then the newest).")
+      .def_readwrite("relocalization_ratio", &Config::relocalization_ratio)
+      .def_readwrite("relocalization_min_matches", &Config::relocalization_min_matches)
+      .def_readwrite("pnp_iterations", &Config::pnp_iterations)
+      .def_readwrite("pnp_reprojection_error", &Config::pnp_reprojection_error)
+      .def_readwrite("pnp_min_inliers", &Config::pnp_min_inliers)
+      .def_readwrite("relocalization_min_inliers", &Config::relocalization_min_inliers)
+      .def_readwrite("relocalization_max_frames", &Config::relocalization_max_frames,
+                     "Lost frames before a new map is started.")
+      .def_readwrite("min_detection_score", &Config::min_detection_score,
+                     "motslam mode: detections below this score are dropped before SORT.")
+      .def_readwrite("sort", &Config::sort, "motslam mode: SortConfig of the object tracker.")
+      .def_readwrite("mask_margin_px", &Config::mask_margin_px,
+                     "Dilation (px) of masks (or boxes) when labelling keypoints.")
+      .def_readwrite("missed_track_frames", &Config::missed_track_frames,
+                     "A confirmed track missed for at most this many frames labels the "
+                     "keypoints in its predicted box.");
+
+  py::class_<TrackedObject>(m, "TrackedObject",
+                            "A confirmed SORT track matched to a detection of the frame.")
+      .def_readonly("track_id", &TrackedObject::track_id, "Stable id, >= 1.")
+      .def_readonly("label", &TrackedObject::label, "Class id (motslam.labels).")
+      .def_readonly("score", &TrackedObject::score, "The matched detection's score.")
+      .def_property_readonly(
+          "box",
+          [](const TrackedObject& o) {
+            py::array_t<double> a(4);
+            auto r = a.mutable_unchecked<1>();
+            for (int i = 0; i < 4; ++i) r(i) = o.box(i);
+            return a;
+          },
+          "(4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.")
+      .def_readonly("detection_index", &TrackedObject::detection_index,
+                    "Index of the matched detection in the step's input.")
+      .def("__repr__", [](const TrackedObject& o) {
+        return "TrackedObject(track_id=" + std::to_string(o.track_id) +
+               ", label=" + std::to_string(o.label) + ", score=" + std::to_string(o.score) + ")";
+      });
 
   py::class_<PyStepResult>(m, "StepResult", "What System.step returns for one frame.")
       .def_readonly("frame_id", &PyStepResult::frame_id)
       .def_readonly("T_wc", &PyStepResult::T_wc, "(4, 4) float64 camera -> world.")
       .def_readonly("tracking_state", &PyStepResult::tracking_state,
-                    "'initializing' | 'ok' | 'lost'.")
+                    "'initializing' (no map yet), 'ok' (tracked), 'lost' (failed; the pose is "
+                    "the constant-velocity prediction), 'relocalized' (tracked again after "
+                    "lost frames, or by relocalisation), 'new_map' (a new map started here, "
+                    "anchored at the predicted pose).")
+      .def_readonly("objects", &PyStepResult::objects,
+                    "motslam mode: list of TrackedObject, the confirmed tracks matched in "
+                    "this frame (increasing track_id); empty in other modes.")
+      .def_readonly("num_object_keypoints", &PyStepResult::num_object_keypoints,
+                    "Keypoints on detected objects, kept out of the camera tracking.")
       .def_readonly("num_tracked", &PyStepResult::num_tracked, "Inlier map points.")
       .def_readonly("is_keyframe", &PyStepResult::is_keyframe)
       .def("__repr__", [](const PyStepResult& r) {
@@ -327,6 +413,7 @@ while the engine runs. Raises ValueError naming the field for bad input (state u
              py::dict d;
              d["local_keyframes"] = st.local_keyframes;
              d["fixed_keyframes"] = st.fixed_keyframes;
+             d["dropped_fixed_keyframes"] = st.dropped_fixed_keyframes;
              d["local_points"] = st.local_points;
              d["ba_outliers"] = st.ba_outliers;
              d["culled_points"] = st.culled_points;

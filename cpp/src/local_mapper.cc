@@ -285,13 +285,31 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
       if (mp && !mp->bad()) points[mp->id()] = mp;
     }
   }
+  // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
+  // max_fixed_keyframes_ba of them (< 0: twice the free ones), those seeing most points first
+  // (the lower id on ties); observations by the rest are left out.
+  std::map<long, int> seen_by;
+  for (const auto& [pid, mp] : points) {
+    for (const auto& [kf_id, index] : mp->observations()) {
+      if (!local.count(kf_id) && map_.keyframe(kf_id)) ++seen_by[kf_id];
+    }
+  }
+  const int max_fixed = config_.max_fixed_keyframes_ba >= 0
+                            ? config_.max_fixed_keyframes_ba
+                            : 2 * static_cast<int>(local.size());
+  std::vector<std::pair<int, long>> ring;
+  for (const auto& [id, n] : seen_by) ring.emplace_back(-n, id);
+  std::sort(ring.begin(), ring.end());
   std::map<long, std::shared_ptr<KeyFrame>> fixed;
+  for (const auto& [n, id] : ring) {
+    if (static_cast<int>(fixed.size()) >= max_fixed) break;
+    fixed[id] = map_.keyframe(id);
+  }
+  stats_.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed.size());
   std::vector<Observation> obs;
   for (const auto& [pid, mp] : points) {
     for (const auto& [kf_id, index] : mp->observations()) {
-      auto k = map_.keyframe(kf_id);
-      if (!k) continue;
-      if (!local.count(kf_id)) fixed[kf_id] = k;
+      if (!local.count(kf_id) && !fixed.count(kf_id)) continue;
       obs.push_back({kf_id, pid, index});
     }
   }

@@ -69,6 +69,12 @@ void Map::erase_keyframe(const std::shared_ptr<KeyFrame>& kf) {
   }
 }
 
+void Map::reset() {
+  for (const auto& [id, mp] : points_) mp->set_bad();
+  points_.clear();
+  keyframes_.clear();
+}
+
 void Map::update_point(MapPoint& mp) const {
   if (mp.bad() || mp.observations().empty()) return;
   std::vector<cv::Mat> rows;

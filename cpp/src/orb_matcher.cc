@@ -232,6 +232,8 @@ std::vector<DescriptorMatch> filter_by_rotation(const std::vector<DescriptorMatc
             "matches: an index is outside the keypoints");
     double rot = static_cast<double>(query_keypoints[m.query].angle) -
                  static_cast<double>(train_keypoints[m.train].angle);
+    // A non-finite angle would index outside the histogram (NaN casts to INT_MIN).
+    require(std::isfinite(rot), "keypoint angles: expected finite values (degrees)");
     rot = std::fmod(rot, 360.0);
     if (rot < 0.0) rot += 360.0;
     const int b = std::min(bins - 1, static_cast<int>(rot * bins / 360.0));

@@ -1,8 +1,11 @@
 #include "motslam/system.h"
 
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
+
+#include "motslam/keypoint_labels.h"
 
 namespace motslam {
 
@@ -11,7 +14,8 @@ System::System(const Config& config)
       extractor_(config.orb),
       map_(std::make_unique<Map>(config.covisibility_min_weight)),
       tracker_(std::make_unique<Tracker>(config, *map_)),
-      mapper_(std::make_unique<LocalMapper>(config, *map_)) {}
+      mapper_(std::make_unique<LocalMapper>(config, *map_)),
+      sort_(config.sort) {}
 
 void System::validate(const FrameInput& input) const {
   const int w = config_.camera.width(), h = config_.camera.height();
@@ -46,6 +50,15 @@ void System::validate(const FrameInput& input) const {
     throw std::invalid_argument("detections.masks: expected an instance map of shape " + size +
                                 ")");
   }
+  if (!d.instance_map.empty()) {
+    double lo = 0.0, hi = 0.0;
+    cv::minMaxLoc(d.instance_map, &lo, &hi);
+    if (lo < 0.0 || hi > n) {
+      throw std::invalid_argument(
+          "detections.masks: instance map values must be 0 (none) or k + 1 for detection k "
+          "(0 .. " + std::to_string(n) + ")");
+    }
+  }
 }
 
 StepResult System::step(const FrameInput& input) {
@@ -57,10 +70,11 @@ StepResult System::step(const FrameInput& input) {
   ++next_frame_id_;
   detections_.assign(1, input.detections);
 
+  StepResult out;
+  if (config_.mode == Mode::kMotslam) track_objects(input.detections, frame, out);
   const TrackResult tr = tracker_->track(frame);
   if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
 
-  StepResult out;
   out.frame_id = frame.id();
   out.state = tr.state;
   out.tracking_state = tracking_state_name(tr.state);
@@ -87,6 +101,91 @@ StepResult System::step(const FrameInput& input) {
     }
   }
   return out;
+}
+
+void System::track_objects(const Detections& d, Frame& frame, StepResult& out) {
+  std::vector<int> kept;
+  for (int k = 0; k < d.size(); ++k) {
+    const auto b = d.boxes.row(k);
+    if (d.scores(k) >= config_.min_detection_score && b(2) > b(0) && b(3) > b(1)) {
+      kept.push_back(k);
+    }
+  }
+  const int n = static_cast<int>(kept.size());
+  SortTracker::Boxes boxes(n, 4);
+  Eigen::VectorXd scores(n);
+  Eigen::VectorXi labels(n);
+  for (int j = 0; j < n; ++j) {
+    boxes.row(j) = d.boxes.row(kept[j]);
+    scores(j) = d.scores(kept[j]);
+    labels(j) = d.labels(kept[j]);
+  }
+  const std::vector<Track> tracks = sort_.update(boxes, scores, labels);
+  for (const Track& t : tracks) {
+    if (!t.confirmed || t.detection_index < 0) continue;
+    out.objects.push_back(
+        {t.track_id, t.label, t.score, t.box, kept[static_cast<size_t>(t.detection_index)]});
+  }
+  // A detector misses objects for runs of frames: a confirmed track missed for at most
+  // missed_track_frames frames (and matched at least twice before) keeps its predicted box's
+  // keypoints out of the background.
+  SortTracker::Boxes missed_boxes(0, 4);
+  std::vector<int> missed_ids;
+  for (const Track& t : tracks) {
+    if (t.detection_index >= 0 || !t.confirmed || t.hits < 2 ||
+        t.time_since_update > config_.missed_track_frames || !t.box.allFinite() ||
+        t.box(2) <= t.box(0) || t.box(3) <= t.box(1)) {
+      continue;
+    }
+    missed_boxes.conservativeResize(missed_boxes.rows() + 1, 4);
+    missed_boxes.row(missed_boxes.rows() - 1) = t.box.transpose();
+    missed_ids.push_back(t.track_id);
+  }
+  std::vector<int> keypoint_labels(static_cast<size_t>(frame.size()), kBackgroundLabel);
+  if (n > 0) keypoint_labels = label_detections(d, kept, boxes, tracks, frame);
+  if (!missed_ids.empty()) {
+    const std::vector<int> in_missed = label_keypoints_in_boxes(
+        frame.keypoints(), missed_boxes, missed_ids, static_cast<double>(config_.mask_margin_px));
+    for (size_t i = 0; i < keypoint_labels.size(); ++i) {
+      if (keypoint_labels[i] == kBackgroundLabel) keypoint_labels[i] = in_missed[i];
+    }
+  }
+  for (int i = 0; i < frame.size(); ++i) {
+    frame.set_label(i, keypoint_labels[static_cast<size_t>(i)]);
+    if (keypoint_labels[static_cast<size_t>(i)] != kBackgroundLabel) ++out.num_object_keypoints;
+  }
+}
+
+std::vector<int> System::label_detections(const Detections& d, const std::vector<int>& kept,
+                                          const SortTracker::Boxes& boxes,
+                                          const std::vector<Track>& tracks,
+                                          const Frame& frame) const {
+  const int n = static_cast<int>(kept.size());
+  // Per kept detection: its confirmed track id, or kUnconfirmedLabel.
+  std::vector<int> ids = detection_track_ids(tracks, n);
+  for (int& id : ids) {
+    if (id <= 0) id = kUnconfirmedLabel;
+  }
+  if (!d.instance_map.empty()) {
+    // The instance map names every input detection (k + 1); keep the kept ones (j + 1).
+    cv::Mat map = d.instance_map;
+    if (n != d.size()) {
+      std::vector<std::int32_t> lut(static_cast<size_t>(d.size()) + 1, 0);
+      for (int j = 0; j < n; ++j) lut[static_cast<size_t>(kept[j]) + 1] = j + 1;
+      map = cv::Mat(d.instance_map.size(), CV_32SC1);
+      for (int v = 0; v < map.rows; ++v) {
+        const std::int32_t* src = d.instance_map.ptr<std::int32_t>(v);
+        std::int32_t* dst = map.ptr<std::int32_t>(v);
+        for (int u = 0; u < map.cols; ++u) {
+          const std::int32_t x = src[u];
+          dst[u] = (x > 0 && x <= d.size()) ? lut[static_cast<size_t>(x)] : 0;
+        }
+      }
+    }
+    return label_keypoints(frame.keypoints(), map, ids, config_.mask_margin_px);
+  }
+  return label_keypoints_in_boxes(frame.keypoints(), boxes, ids,
+                                  static_cast<double>(config_.mask_margin_px));
 }
 
 std::vector<double> System::timestamps() const {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <utility>
 
@@ -18,6 +19,10 @@ std::string tracking_state_name(TrackingState state) {
       return "ok";
     case TrackingState::kLost:
       return "lost";
+    case TrackingState::kRelocalized:
+      return "relocalized";
+    case TrackingState::kNewMap:
+      return "new_map";
     case TrackingState::kInitializing:
     default:
       return "initializing";
@@ -31,82 +36,187 @@ bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
 }  // namespace
 
 Tracker::Tracker(const Config& config, Map& map)
-    : config_(config), map_(map), optimizer_(config.camera) {}
+    : config_(config), map_(map), optimizer_(config.camera), relocalizer_(config) {}
 
 TrackResult Tracker::track(Frame& frame) {
+  if (state_ == TrackingState::kInitializing || reinitializing_) return track_initializing(frame);
   TrackResult result;
-  if (state_ == TrackingState::kInitializing) {
-    if (uses_depth() && initialize(frame)) {
-      result.new_keyframe = reference_kf_;
-      state_ = TrackingState::kOk;
-    } else if (!uses_depth() && initialize_monocular(frame, result)) {
-      state_ = TrackingState::kOk;
-    }
-    result.state = state_;
-    result.num_tracked = inliers_;
-    if (result.new_keyframe) last_frame_ = frame;
-    return result;
-  }
 
   // The constant-velocity prediction: the pose a lost frame keeps.
   const SE3 predicted = has_velocity_ ? velocity_ * last_frame_->T_cw() : last_frame_->T_cw();
-  bool ok = false;
-  if (has_velocity_) ok = track_motion_model(frame);
+  const bool was_lost = state_ == TrackingState::kLost;
+  bool ok = false, relocalized = false;
+  if (has_velocity_) ok = track_motion_model(frame, velocity_ * last_frame_->T_cw()) && track_local_map(frame);
+  const Eigen::Vector3d with_prior_T = frame.T_cw().translation();
+  // The prior check: a wrong motion prior (repeated or skipped frames) still finds the far
+  // points and keeps a pose metres off with few inliers (or, with depth, inliers at the wrong
+  // depth). Other hypotheses are then tracked too and the best explained one is kept.
+  if (ok && !was_lost && prior_suspicious(frame)) {
+    Frame best = frame;
+    int best_inliers = inliers_, best_score = prior_score(frame);
+    auto best_visible = visible_points_;
+    const int prior_inliers = inliers_;
+    auto consider = [&]() {
+      const int score = prior_score(frame);
+      if (score > best_score) {
+        best = frame;
+        best_inliers = inliers_;
+        best_score = score;
+        best_visible = visible_points_;
+      }
+    };
+    for (int k : {0, 2, 3, 4, -1}) {
+      SE3 T = last_frame_->T_cw();
+      for (int j = 0; j < k; ++j) T = velocity_ * T;
+      if (k < 0) T = velocity_.inverse() * T;
+      if (track_motion_model(frame, T) && track_local_map(frame)) consider();
+    }
+    // Relocalisation ignores the prior: on repetitive facades it can land a block away with
+    // more inliers (a denser part of the map), so it must beat the hypotheses along the motion
+    // clearly.
+    frame.set_T_cw(last_frame_->T_cw());
+    if (relocalize(frame) && track_local_map(frame)) {
+      const int score = prior_score(frame);
+      // Nor may it go back more than one frame's motion (a block behind on repeated facades).
+      const Eigen::Vector3d step = frame.centre() - last_frame_->centre();
+      const Eigen::Vector3d v =  // camera motion per frame, world frame
+          (velocity_ * last_frame_->T_cw()).inverse().translation() - last_frame_->centre();
+      const bool backwards = v.norm() > 1e-6 && step.dot(v.normalized()) < -v.norm();
+      if (!backwards && score > config_.relocalization_margin * best_score) {
+        best = frame;
+        best_inliers = inliers_;
+        best_score = score;
+        best_visible = visible_points_;
+      }
+    }
+    result.prior_rejected = (best.T_cw().translation() - with_prior_T).norm() > 0.0 ||
+                            best_inliers != prior_inliers;
+    frame = best;
+    inliers_ = best_inliers;
+    visible_points_ = best_visible;
+  }
   if (!ok) {
     frame.set_T_cw(last_frame_->T_cw());
-    ok = track_reference_keyframe(frame);
+    ok = track_reference_keyframe(frame) && track_local_map(frame);
   }
-  if (ok) ok = track_local_map(frame);
+  if (!ok) {
+    frame.set_T_cw(last_frame_->T_cw());
+    const long previous = last_relocalization_frame_id_;
+    last_relocalization_frame_id_ = frame.id();  // the stricter local-map test applies
+    ok = relocalize(frame) && track_local_map(frame);
+    relocalized = ok;
+    if (!ok) last_relocalization_frame_id_ = previous;
+  }
 
-  if (ok) {
-    state_ = TrackingState::kOk;
-    velocity_ = frame.T_cw() * last_frame_->T_cw().inverse();
-    has_velocity_ = true;
-    if (need_keyframe(frame)) result.new_keyframe = create_keyframe(frame);
-  } else {
-    state_ = TrackingState::kLost;
-    frame.set_T_cw(predicted);
-    frame.clear_map_points();
-    inliers_ = 0;
-    // No relocalisation yet: restart the map here, at the predicted pose.
-    if (uses_depth() && frame.num_with_depth() >= config_.init_min_depth_features) {
-      result.new_keyframe = map_.add_keyframe(frame);
-      add_depth_points(*result.new_keyframe, frame, 0, true);
-      reference_kf_ = result.new_keyframe;
-      last_keyframe_frame_id_ = frame.id();
-      last_frame_ = frame;
-    } else {
-      // Nothing to track from here: the next frame searches the last tracked frame's points,
-      // moved on to this frame's predicted pose.
-      last_frame_->set_T_cw(predicted);
-    }
-    result.state = state_;
-    result.num_tracked = inliers_;
+  if (!ok) {
+    handle_lost(frame, predicted, result);
     return result;
   }
-  result.state = state_;
+  commit_counters(frame);
+  state_ = TrackingState::kOk;
+  result.state = (was_lost || relocalized) ? TrackingState::kRelocalized : TrackingState::kOk;
+  // A frame placed by another hypothesis than the motion prior was repeated, skipped or jolted:
+  // the velocity before it still predicts the next frame best.
+  if (!result.prior_rejected && !relocalized) {
+    velocity_ = frame.T_cw() * last_frame_->T_cw().inverse();
+  }
+  has_velocity_ = true;
+  lost_frames_ = 0;
+  last_inliers_ = inliers_;
+  if (need_keyframe(frame)) result.new_keyframe = create_keyframe(frame);
   result.num_tracked = inliers_;
   last_frame_ = frame;
   return result;
 }
 
-bool Tracker::initialize(Frame& frame) {
+void Tracker::handle_lost(Frame& frame, const SE3& predicted, TrackResult& result) {
+  state_ = TrackingState::kLost;
+  result.state = TrackingState::kLost;
+  frame.set_T_cw(predicted);
+  frame.clear_map_points();
+  inliers_ = 0;
+  ++lost_frames_;
+  // The next frame is predicted from this one (the velocity is kept).
+  last_frame_->set_T_cw(predicted);
+  if (lost_frames_ < config_.relocalization_max_frames) return;
+  if (uses_depth()) {
+    if (frame.num_with_depth() < config_.init_min_depth_features) return;
+    map_.reset();
+    initialize(frame, predicted);
+    result.new_keyframe = reference_kf_;
+    result.state = TrackingState::kNewMap;
+    result.num_tracked = inliers_;
+    state_ = TrackingState::kOk;
+    lost_frames_ = 0;
+    last_inliers_ = inliers_;
+    last_frame_ = frame;
+    return;
+  }
+  // kMono: a new two-view initialisation from the next frames, anchored at their predictions.
+  map_.reset();
+  local_keyframes_.clear();
+  local_points_.clear();
+  reinitializing_ = true;
+  set_init_reference(frame, predicted);
+}
+
+TrackResult Tracker::track_initializing(Frame& frame) {
+  TrackResult result;
+  SE3 anchor;
+  if (reinitializing_) {
+    anchor = has_velocity_ ? velocity_ * last_frame_->T_cw() : last_frame_->T_cw();
+    frame.set_T_cw(anchor);
+  }
+  bool ok = false;
+  if (uses_depth()) {
+    ok = initialize(frame, anchor);
+    if (ok) result.new_keyframe = reference_kf_;
+  } else {
+    ok = initialize_monocular(frame, anchor, result);
+  }
+  if (ok) {
+    result.state = reinitializing_ ? TrackingState::kNewMap : TrackingState::kOk;
+    state_ = TrackingState::kOk;
+    reinitializing_ = false;
+    lost_frames_ = 0;
+    last_inliers_ = inliers_;
+    last_frame_ = frame;
+  } else if (reinitializing_) {
+    result.state = TrackingState::kLost;
+    frame.set_T_cw(anchor);
+    frame.clear_map_points();
+    last_frame_->set_T_cw(anchor);
+    inliers_ = 0;
+  } else {
+    result.state = TrackingState::kInitializing;
+  }
+  result.num_tracked = ok ? inliers_ : 0;
+  return result;
+}
+
+bool Tracker::initialize(Frame& frame, const SE3& anchor) {
   if (frame.num_with_depth() < config_.init_min_depth_features) return false;
-  frame.set_T_cw(SE3());
+  frame.clear_map_points();
+  frame.set_T_cw(anchor);
   auto kf = map_.add_keyframe(frame);
   add_depth_points(*kf, frame, 0, true);
   reference_kf_ = kf;
   local_keyframes_ = {kf};
   last_keyframe_frame_id_ = frame.id();
   inliers_ = kf->num_tracked_points(1);
-  has_velocity_ = false;
   return true;
 }
 
-bool Tracker::initialize_monocular(Frame& frame, TrackResult& result) {
+void Tracker::set_init_reference(const Frame& frame, const SE3& T_cw) {
+  init_reference_ = frame;
+  init_reference_->clear_map_points();
+  init_reference_T_cw_ = T_cw;
+}
+
+bool Tracker::initialize_monocular(Frame& frame, const SE3& anchor, TrackResult& result) {
   const int min_matches = config_.mono_init_min_matches;
   if (!init_reference_) {
-    if (frame.size() > min_matches) init_reference_ = frame;
+    if (frame.size() > min_matches) set_init_reference(frame, anchor);
     return false;
   }
   const Frame& ref = *init_reference_;
@@ -117,7 +227,7 @@ bool Tracker::initialize_monocular(Frame& frame, TrackResult& result) {
   if (frame.size() <= min_matches || static_cast<int>(matches.size()) < min_matches) {
     // Too little in common: this frame becomes the reference (ORB-SLAM resets the initialiser).
     if (frame.size() > min_matches) {
-      init_reference_ = frame;
+      set_init_reference(frame, anchor);
     } else {
       init_reference_.reset();
     }
@@ -169,18 +279,30 @@ bool Tracker::initialize_monocular(Frame& frame, TrackResult& result) {
     // Undo: erasing both keyframes erases their points; try again with this frame as reference.
     map_.erase_keyframe(kf1);
     map_.erase_keyframe(kf0);
-    init_reference_ = frame;
-    init_reference_->clear_map_points();
     frame.clear_map_points();
-    frame.set_T_cw(SE3());
+    frame.set_T_cw(anchor);
+    set_init_reference(frame, anchor);
     return false;
   }
-  const double s = 1.0 / median;
+  double s = 1.0 / median;
   const SE3 T1 = kf1->T_cw();
-  kf1->set_T_cw(SE3(T1.rotation(), T1.translation() * s));
+  // Re-initialising after a loss: the new map continues the trajectory. Its first keyframe
+  // takes the reference frame's predicted pose, and the scale makes the baseline what the last
+  // velocity predicts over the frames between the two views.
+  SE3 T_rw;  // reference camera <- world (identity for the first map)
+  if (reinitializing_) {
+    T_rw = init_reference_T_cw_;
+    const double expected =
+        velocity_.translation().norm() * static_cast<double>(frame.id() - ref.id());
+    const double baseline = T1.translation().norm() * s;
+    if (has_velocity_ && expected > 1e-9 && baseline > 1e-12) s *= expected / baseline;
+  }
+  const SE3 T_wr = T_rw.inverse();
+  kf0->set_T_cw(T_rw);
+  kf1->set_T_cw(SE3(T1.rotation(), T1.translation() * s) * T_rw);
   for (int i = 0; i < kf0->frame().size(); ++i) {
     const auto& mp = kf0->frame().map_point(i);
-    if (usable(mp)) mp->set_p_w(mp->p_w() * s);
+    if (usable(mp)) mp->set_p_w(T_wr * (mp->p_w() * s));
   }
   for (const auto& [id, mp] : map_.points()) map_.update_point(*mp);
   // The frame continues from the second keyframe's state.
@@ -224,22 +346,21 @@ void Tracker::add_depth_points(KeyFrame& kf, Frame& frame, int min_points, bool 
   }
 }
 
-int Tracker::optimize_pose(Frame& frame) {
-  std::vector<PoseCorrespondence> corr;
-  std::vector<int> index;
-  for (int i = 0; i < frame.size(); ++i) {
-    const auto& mp = frame.map_point(i);
-    if (!usable(mp) || frame.label(i) != 0) continue;
-    corr.push_back({frame.uv(i), mp->p_w(), frame.inv_sigma2(i)});
-    index.push_back(i);
+int Tracker::optimize_pose(Frame& frame) { return optimize_frame_pose(optimizer_, frame); }
+
+bool Tracker::relocalize(Frame& frame) {
+  std::vector<std::shared_ptr<KeyFrame>> candidates;
+  if (reference_kf_ && !reference_kf_->bad() && map_.keyframe(reference_kf_->id())) {
+    candidates.push_back(reference_kf_);
   }
-  const PoseOptimizationResult r = optimizer_.optimize(frame.T_cw(), corr);
-  if (!r.success) return 0;
-  frame.set_T_cw(r.T_cw);
-  for (size_t k = 0; k < index.size(); ++k) {
-    if (!r.inlier[k]) frame.clear_map_point(index[k]);
+  const auto& kfs = map_.keyframes();
+  int n = 0;
+  for (auto it = kfs.rbegin(); it != kfs.rend() && n < config_.relocalization_keyframes;
+       ++it, ++n) {
+    candidates.push_back(it->second);
   }
-  return r.num_inliers;
+  const Relocalization r = relocalizer_.relocalize(frame, candidates);
+  return r.success;
 }
 
 int Tracker::search_last_frame(Frame& frame, double radius) {
@@ -274,14 +395,32 @@ int Tracker::search_last_frame(Frame& frame, double radius) {
   params.ratio = 1.0;
   params.octaves_below = 1;
   params.octaves_above = 1;
-  auto matches = match_by_projection(queries, query_desc, frame.grid(), frame.descriptors(), params);
+  std::vector<std::uint8_t> taken(frame.size(), 0);
+  for (int i = 0; i < frame.size(); ++i) taken[i] = frame.label(i) != 0 ? 1 : 0;
+  auto matches =
+      match_by_projection(queries, query_desc, frame.grid(), frame.descriptors(), params, &taken);
   matches = filter_by_rotation(matches, query_kps, frame.keypoints());
   for (const auto& m : matches) frame.set_map_point(m.train, query_mps[m.query]);
   return static_cast<int>(matches.size());
 }
 
-bool Tracker::track_motion_model(Frame& frame) {
-  frame.set_T_cw(velocity_ * last_frame_->T_cw());
+bool Tracker::prior_suspicious(const Frame& frame) const {
+  if (config_.prior_check_ratio <= 0.0) return false;
+  if (inliers_ < config_.prior_check_ratio * last_inliers_) return true;
+  if (!uses_depth()) return false;
+  const DepthAgreement a = depth_agreement(frame, config_.depth_check_tolerance);
+  return a.with_depth >= config_.min_pose_inliers &&
+         a.inconsistent_fraction() > config_.depth_check_max_fraction;
+}
+
+int Tracker::prior_score(const Frame& frame) const {
+  if (!uses_depth()) return inliers_;
+  const DepthAgreement a = depth_agreement(frame, config_.depth_check_tolerance);
+  return inliers_ - 2 * a.inconsistent;
+}
+
+bool Tracker::track_motion_model(Frame& frame, const SE3& prior) {
+  frame.set_T_cw(prior);
   frame.clear_map_points();
   const double radius =
       uses_depth() ? config_.motion_search_radius : config_.motion_search_radius_mono;
@@ -315,7 +454,13 @@ bool Tracker::track_reference_keyframe(Frame& frame) {
   const auto matches = match_brute_force(desc, kps, frame.descriptors(), frame.keypoints(), params);
   if (static_cast<int>(matches.size()) < config_.reference_min_matches) return false;
   frame.clear_map_points();
-  for (const auto& m : matches) frame.set_map_point(m.train, ref.map_point(rows[m.query]));
+  int n = 0;
+  for (const auto& m : matches) {
+    if (frame.label(m.train) != 0) continue;
+    frame.set_map_point(m.train, ref.map_point(rows[m.query]));
+    ++n;
+  }
+  if (n < config_.reference_min_matches) return false;
   return optimize_pose(frame) >= config_.min_pose_inliers;
 }
 
@@ -357,8 +502,8 @@ void Tracker::update_local_map(const Frame& frame) {
     const Frame& f = kf->frame();
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if (!usable(mp) || mp->last_local_map_frame == frame.id()) continue;
-      mp->last_local_map_frame = frame.id();
+      if (!usable(mp) || mp->last_local_map_frame == search_stamp_) continue;
+      mp->last_local_map_frame = search_stamp_;
       local_points_.push_back(mp);
     }
   }
@@ -366,19 +511,21 @@ void Tracker::update_local_map(const Frame& frame) {
 
 int Tracker::search_local_points(Frame& frame) {
   std::vector<std::uint8_t> taken(frame.size(), 0);
+  visible_points_.clear();
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
+    if (frame.label(i) != 0) taken[i] = 1;
     if (!usable(mp)) continue;
     taken[i] = 1;
-    mp->increase_visible();
-    mp->last_seen_frame = frame.id();
+    visible_points_.push_back(mp);
+    mp->last_seen_frame = search_stamp_;
   }
   const Eigen::Vector3d centre = frame.centre();
   const double scale = config_.orb.scale_factor;
   std::vector<ProjectionQuery> queries;
   std::vector<std::shared_ptr<MapPoint>> query_mps;
   for (const auto& mp : local_points_) {
-    if (mp->last_seen_frame == frame.id() || mp->bad()) continue;
+    if (mp->last_seen_frame == search_stamp_ || mp->bad()) continue;
     // Visibility: in front, inside the image, within the scale-invariance distance range and
     // seen at less than 60 degrees from its mean viewing direction.
     const Eigen::Vector3d p_c = frame.T_cw() * mp->p_w();
@@ -390,7 +537,7 @@ int Tracker::search_local_points(Frame& frame) {
     if (dist < 0.8 * mp->min_distance() || dist > 1.2 * mp->max_distance()) continue;
     const double view_cos = ray.dot(mp->normal()) / dist;
     if (view_cos < 0.5) continue;
-    mp->increase_visible();
+    visible_points_.push_back(mp);
     ProjectionQuery q;
     q.uv = uv;
     q.predicted_octave = predict_octave(dist, mp->max_distance(), scale, config_.orb.n_levels);
@@ -411,17 +558,31 @@ int Tracker::search_local_points(Frame& frame) {
 }
 
 bool Tracker::track_local_map(Frame& frame) {
+  ++search_stamp_;
   update_local_map(frame);
   search_local_points(frame);
   optimize_pose(frame);
   inliers_ = 0;
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (!usable(mp)) continue;
-    mp->increase_found();
-    if (mp->num_observations() > 0) ++inliers_;
+    if (usable(mp) && mp->num_observations() > 0 && frame.label(i) == 0) ++inliers_;
   }
-  return inliers_ >= config_.min_tracked_inliers;
+  // Shortly after a relocalisation ORB-SLAM asks for more (50 inliers).
+  const long max_frames = std::max(1L, std::lround(config_.fps));
+  const bool recent = frame.id() < last_relocalization_frame_id_ + max_frames;
+  const int need = recent ? std::max(config_.min_tracked_inliers, config_.relocalization_min_inliers)
+                          : config_.min_tracked_inliers;
+  return inliers_ >= need;
+}
+
+void Tracker::commit_counters(const Frame& frame) {
+  for (const auto& mp : visible_points_) {
+    if (!mp->bad()) mp->increase_visible();
+  }
+  for (int i = 0; i < frame.size(); ++i) {
+    const auto& mp = frame.map_point(i);
+    if (usable(mp)) mp->increase_found();
+  }
 }
 
 bool Tracker::need_keyframe(const Frame& frame) const {
@@ -435,7 +596,9 @@ bool Tracker::need_keyframe(const Frame& frame) const {
   int tracked_close = 0, untracked_close = 0;
   if (uses_depth()) {
     for (int i = 0; i < frame.size(); ++i) {
-      if (!frame.has_depth(i) || frame.depth(i) >= config_.close_depth) continue;
+      if (!frame.has_depth(i) || frame.depth(i) >= config_.close_depth || frame.label(i) != 0) {
+        continue;
+      }
       if (usable(frame.map_point(i))) {
         ++tracked_close;
       } else {
@@ -448,10 +611,15 @@ bool Tracker::need_keyframe(const Frame& frame) const {
   double ratio = uses_depth() ? config_.keyframe_ratio : config_.keyframe_ratio_mono;
   if (n_kfs < 2) ratio = 0.4;
   const long max_frames = std::max(1L, std::lround(config_.fps));
-  // The local mapper is synchronous and so always idle: ORB-SLAM's c1b holds every frame.
+  // The local mapper is synchronous and so always idle: ORB-SLAM's c1b ("mapper idle and
+  // mMinFrames passed") becomes a least number of frames between keyframes.
+  const int min_frames = uses_depth() ? config_.keyframe_min_frames : config_.keyframe_min_frames_mono;
   const bool c1a = frame.id() >= last_keyframe_frame_id_ + max_frames;
-  const bool c1b = true;
-  const bool c1c = uses_depth() && (inliers_ < 0.25 * ref_matches || need_close);
+  const bool c1b = frame.id() >= last_keyframe_frame_id_ + min_frames;
+  // ORB-SLAM's c1c (tracking weak) with depth; monocular frames keep the keyframe spacing
+  // only while they track at least keyframe_urgent_ratio of the reference keyframe's points.
+  const bool c1c = uses_depth() ? (inliers_ < 0.25 * ref_matches || need_close)
+                                : inliers_ < config_.keyframe_urgent_ratio_mono * ref_matches;
   const bool c2 = (inliers_ < ratio * ref_matches || need_close) && inliers_ > 15;
   return (c1a || c1b || c1c) && c2;
 }

@@ -3,6 +3,7 @@ motslam C++ engine
 """
 
 from __future__ import annotations
+import collections.abc
 import numpy
 import numpy.typing
 import typing
@@ -18,16 +19,26 @@ __all__: list[str] = [
     "SE3",
     "SO3",
     "Sim3",
+    "SortConfig",
+    "SortTracker",
     "StepResult",
     "System",
+    "Track",
+    "TrackedObject",
     "box3d_corners",
     "box3d_to_pose",
+    "detection_track_ids",
+    "get_num_threads",
     "hamming_distance",
+    "label_keypoints",
+    "label_keypoints_in_boxes",
+    "linear_assignment",
     "match_descriptors",
     "octave_inv_sigma2",
     "optimize_pose",
     "pose_to_box3d",
     "project_box3d",
+    "set_num_threads",
 ]
 
 class SO3:
@@ -417,6 +428,136 @@ class PoseOptimizationResult:
         False when too few correspondences lay in front of the camera (then T_cw is the initial pose and no correspondence an inlier) or a solve failed.
         """
 
+class SortConfig:
+    """
+    Settings of SortTracker (see sort_tracker.h).
+    """
+    def __init__(
+        self,
+        iou_threshold: typing.SupportsFloat | typing.SupportsIndex = 0.3,
+        max_age: typing.SupportsInt | typing.SupportsIndex = 8,
+        min_hits: typing.SupportsInt | typing.SupportsIndex = 1,
+        class_aware: bool = True,
+        persistent_confirmation: bool = True,
+    ) -> None:
+        """
+        Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0 and min_hits >= 0.
+        """
+    def __repr__(self) -> str: ...
+    @property
+    def class_aware(self) -> bool:
+        """
+        A detection only matches tracks of its label.
+        """
+    @class_aware.setter
+    def class_aware(self, arg0: bool) -> None: ...
+    @property
+    def iou_threshold(self) -> float:
+        """
+        Matches with IoU below this are rejected.
+        """
+    @iou_threshold.setter
+    def iou_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def max_age(self) -> int:
+        """
+        The paper's delta: a track unseen for more frames than this is erased.
+        """
+    @max_age.setter
+    def max_age(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def min_hits(self) -> int:
+        """
+        Matches in a row (after the creating detection) before confirmation.
+        """
+    @min_hits.setter
+    def min_hits(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def persistent_confirmation(self) -> bool:
+        """
+        A confirmed track stays confirmed until erased.
+        """
+    @persistent_confirmation.setter
+    def persistent_confirmation(self, arg0: bool) -> None: ...
+
+class Track:
+    """
+    One live track of SortTracker (read-only).
+    """
+    def __repr__(self) -> str: ...
+    @property
+    def age(self) -> int:
+        """
+        Frames since creation.
+        """
+    @property
+    def box(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (4,) x1 y1 x2 y2: the filter's box (fused, new, or predicted when unmatched).
+        """
+    @property
+    def confirmed(self) -> bool: ...
+    @property
+    def detection_index(self) -> int:
+        """
+        This frame's detection it was matched to or created from; -1 when none.
+        """
+    @property
+    def hit_streak(self) -> int:
+        """
+        Matched detections in a row.
+        """
+    @property
+    def hits(self) -> int:
+        """
+        Matched detections, the creating one not counted.
+        """
+    @property
+    def label(self) -> int:
+        """
+        Class id of the detection that created it.
+        """
+    @property
+    def score(self) -> float:
+        """
+        Score of its last matched detection.
+        """
+    @property
+    def time_since_update(self) -> int:
+        """
+        Frames since its last detection (0 = this frame).
+        """
+    @property
+    def track_id(self) -> int:
+        """
+        Stable id >= 1.
+        """
+
+class SortTracker:
+    """
+    SORT multi-object tracker of 2D boxes: a Kalman filter per track on [u, v, s, r, du, dv, ds],
+    Hungarian assignment on 1 - IoU with an IoU gate, tracks erased after more than max_age frames
+    unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
+    cpp/include/motslam/sort_tracker.h for the exact rules.
+    """
+    def __init__(self, config: SortConfig = ...) -> None: ...
+    def reset(self) -> None:
+        """
+        No tracks, frame_count 0, ids restart at 1.
+        """
+    def tracks(self) -> list[Track]:
+        """
+        The live tracks after the last update.
+        """
+    def update(self, boxes: typing.Any, scores: typing.Any, labels: typing.Any) -> list[Track]:
+        """
+        Tracks one frame: boxes (N, 4) x1 y1 x2 y2 (x2 > x1, y2 > y1, finite), scores (N,), labels (N,) integer class ids. Returns all live tracks in id order. Raises ValueError naming the argument for bad input (the tracker is then unchanged).
+        """
+    @property
+    def config(self) -> SortConfig: ...
+    @property
+    def frame_count(self) -> int: ...
+
 class Config:
     """
     Settings of the SLAM system. Config(**kwargs) sets any of the attributes below, e.g.
@@ -466,6 +607,22 @@ class Config:
     @cull_min_observations.setter
     def cull_min_observations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
+    def depth_check_max_fraction(self) -> float:
+        """
+        Largest fraction of depth-disagreeing inliers accepted.
+        """
+    @depth_check_max_fraction.setter
+    def depth_check_max_fraction(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def depth_check_tolerance(self) -> float:
+        """
+        Relative depth error beyond which an inlier disagrees with its depth.
+        """
+    @depth_check_tolerance.setter
+    def depth_check_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def fps(self) -> float:
         """
         Frame rate; a keyframe after at most fps frames.
@@ -494,6 +651,20 @@ class Config:
     @init_min_depth_features.setter
     def init_min_depth_features(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
+    def keyframe_min_frames(self) -> int:
+        """
+        Least frames between keyframes (with depth).
+        """
+    @keyframe_min_frames.setter
+    def keyframe_min_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def keyframe_min_frames_mono(self) -> int:
+        """
+        Least frames between keyframes (mono).
+        """
+    @keyframe_min_frames_mono.setter
+    def keyframe_min_frames_mono(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
     def keyframe_min_new_points(self) -> int: ...
     @keyframe_min_new_points.setter
     def keyframe_min_new_points(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
@@ -510,6 +681,15 @@ class Config:
     @keyframe_redundancy.setter
     def keyframe_redundancy(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def keyframe_urgent_ratio_mono(self) -> float:
+        """
+        Mono: a keyframe regardless of the spacing below this tracked fraction.
+        """
+    @keyframe_urgent_ratio_mono.setter
+    def keyframe_urgent_ratio_mono(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
     def local_map_neighbours(self) -> int: ...
     @local_map_neighbours.setter
     def local_map_neighbours(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
@@ -518,12 +698,26 @@ class Config:
     @local_search_radius.setter
     def local_search_radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def mask_margin_px(self) -> int:
+        """
+        Dilation (px) of masks (or boxes) when labelling keypoints.
+        """
+    @mask_margin_px.setter
+    def mask_margin_px(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
     def max_depth(self) -> float:
         """
         Depths > this (m) are none.
         """
     @max_depth.setter
     def max_depth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def max_fixed_keyframes_ba(self) -> int:
+        """
+        Fixed keyframes in local BA (< 0: twice the free ones).
+        """
+    @max_fixed_keyframes_ba.setter
+    def max_fixed_keyframes_ba(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def max_local_keyframes_ba(self) -> int: ...
     @max_local_keyframes_ba.setter
@@ -542,6 +736,13 @@ class Config:
     @min_depth.setter
     def min_depth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def min_detection_score(self) -> float:
+        """
+        motslam mode: detections below this score are dropped before SORT.
+        """
+    @min_detection_score.setter
+    def min_detection_score(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def min_fast(self) -> int:
         """
         FAST fallback threshold.
@@ -556,6 +757,13 @@ class Config:
     def min_tracked_inliers(self) -> int: ...
     @min_tracked_inliers.setter
     def min_tracked_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def missed_track_frames(self) -> int:
+        """
+        A confirmed track missed for at most this many frames labels the keypoints in its predicted box.
+        """
+    @missed_track_frames.setter
+    def missed_track_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def mode(self) -> str:
         """
@@ -606,9 +814,64 @@ class Config:
     @n_levels.setter
     def n_levels(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
+    def pnp_iterations(self) -> int: ...
+    @pnp_iterations.setter
+    def pnp_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def pnp_min_inliers(self) -> int: ...
+    @pnp_min_inliers.setter
+    def pnp_min_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def pnp_reprojection_error(self) -> float: ...
+    @pnp_reprojection_error.setter
+    def pnp_reprojection_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def prior_check_ratio(self) -> float:
+        """
+        Motion-model inliers below this fraction of the last frame's trigger the prior check (<= 0: off).
+        """
+    @prior_check_ratio.setter
+    def prior_check_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def reference_min_matches(self) -> int: ...
     @reference_min_matches.setter
     def reference_min_matches(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def relocalization_keyframes(self) -> int:
+        """
+        Keyframes tried when relocalising (reference, then the newest).
+        """
+    @relocalization_keyframes.setter
+    def relocalization_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def relocalization_margin(self) -> float: ...
+    @relocalization_margin.setter
+    def relocalization_margin(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def relocalization_max_frames(self) -> int:
+        """
+        Lost frames before a new map is started.
+        """
+    @relocalization_max_frames.setter
+    def relocalization_max_frames(
+        self, arg0: typing.SupportsInt | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def relocalization_min_inliers(self) -> int: ...
+    @relocalization_min_inliers.setter
+    def relocalization_min_inliers(
+        self, arg0: typing.SupportsInt | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def relocalization_min_matches(self) -> int: ...
+    @relocalization_min_matches.setter
+    def relocalization_min_matches(
+        self, arg0: typing.SupportsInt | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def relocalization_ratio(self) -> float: ...
+    @relocalization_ratio.setter
+    def relocalization_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def scale_factor(self) -> float:
         """
@@ -617,9 +880,47 @@ class Config:
     @scale_factor.setter
     def scale_factor(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def sort(self) -> SortConfig:
+        """
+        motslam mode: SortConfig of the object tracker.
+        """
+    @sort.setter
+    def sort(self, arg0: SortConfig) -> None: ...
+    @property
     def virtual_baseline(self) -> float: ...
     @virtual_baseline.setter
     def virtual_baseline(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+
+class TrackedObject:
+    """
+    A confirmed SORT track matched to a detection of the frame.
+    """
+    def __repr__(self) -> str: ...
+    @property
+    def box(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.
+        """
+    @property
+    def detection_index(self) -> int:
+        """
+        Index of the matched detection in the step's input.
+        """
+    @property
+    def label(self) -> int:
+        """
+        Class id (motslam.labels).
+        """
+    @property
+    def score(self) -> float:
+        """
+        The matched detection's score.
+        """
+    @property
+    def track_id(self) -> int:
+        """
+        Stable id, >= 1.
+        """
 
 class StepResult:
     """
@@ -636,14 +937,24 @@ class StepResult:
     @property
     def is_keyframe(self) -> bool: ...
     @property
+    def num_object_keypoints(self) -> int:
+        """
+        Keypoints on detected objects, kept out of the camera tracking.
+        """
+    @property
     def num_tracked(self) -> int:
         """
         Inlier map points.
         """
     @property
+    def objects(self) -> list[TrackedObject]:
+        """
+        motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (increasing track_id); empty in other modes.
+        """
+    @property
     def tracking_state(self) -> str:
         """
-        'initializing' | 'ok' | 'lost'.
+        'initializing' (no map yet), 'ok' (tracked), 'lost' (failed; the pose is the constant-velocity prediction), 'relocalized' (tracked again after lost frames, or by relocalisation), 'new_map' (a new map started here, anchored at the predicted pose).
         """
 
 class System:
@@ -707,9 +1018,55 @@ def box3d_to_pose(boxes: typing.Any) -> tuple:
     (T_co (N, 4, 4), dims (N, 3) [h, w, l]) of KITTI boxes (N, 7): the object frame has its origin at the geometric centre, location + (0, -h/2, 0), and axes R_y(ry). Non-finite rows give NaN rows.
     """
 
+def detection_track_ids(
+    tracks: collections.abc.Sequence[Track],
+    num_detections: typing.SupportsInt | typing.SupportsIndex,
+) -> numpy.typing.NDArray[numpy.int32]:
+    """
+    (K,) int32: per detection the id of the confirmed track matched to or created from it, -1 when none.
+    """
+
+def get_num_threads() -> int:
+    """
+    Threads of the engine's OpenCV (cv::getNumThreads).
+    """
+
 def hamming_distance(a: typing.Any, b: typing.Any) -> numpy.typing.NDArray[numpy.int32]:
     """
     (N, M) int32 Hamming distances between the rows of a (N, 32) uint8 and b (M, 32) uint8.
+    """
+
+def label_keypoints(
+    keypoints: typing.Any,
+    instance_map: typing.Any,
+    detection_track_ids: typing.Any,
+    margin_px: typing.SupportsInt | typing.SupportsIndex = 0,
+) -> numpy.typing.NDArray[numpy.int32]:
+    """
+    Object label per keypoint (N,) int32: 0 background, the track id on a confirmed
+    object, -1 on a detected object without a confirmed track. keypoints (N, 2) [u, v] (on pixel
+    (round(u), round(v))); instance_map (H, W) integers, k + 1 on detection k, 0 none;
+    detection_track_ids (K,) a track id > 0 or -1 per detection; masks dilated by a disc of
+    radius margin_px (a keypoint off every mask takes the nearest one within the margin).
+    """
+
+def label_keypoints_in_boxes(
+    keypoints: typing.Any,
+    boxes: typing.Any,
+    detection_track_ids: typing.Any,
+    margin_px: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+) -> numpy.typing.NDArray[numpy.int32]:
+    """
+    As label_keypoints with boxes (K, 4) x1 y1 x2 y2 grown by margin_px for masks; a keypoint inside several boxes takes the smallest.
+    """
+
+def linear_assignment(cost: typing.Any) -> tuple:
+    """
+    Minimum-cost assignment of the rows of cost (N, M) to its columns (Hungarian
+    algorithm). Returns (rows, cols), int64 arrays of the pairs in increasing row order. +inf
+    marks a forbidden pair: the result has the most pairs avoiding them, then the least cost (a
+    finite matrix gives min(N, M) pairs, scipy.optimize.linear_sum_assignment's optimum). Raises
+    ValueError for NaN or -inf entries or a non-2D cost.
     """
 
 def match_descriptors(
@@ -763,6 +1120,11 @@ def project_box3d(
 ) -> numpy.typing.NDArray[numpy.float64]:
     """
     2D boxes (N, 4) [x1, y1, x2, y2] of the images of KITTI boxes (N, 7): the solid is clipped at z = near_z, its vertices projected, their bounds clipped to [0, width] x [0, height]. NaN rows when nothing is visible.
+    """
+
+def set_num_threads(n: typing.SupportsInt | typing.SupportsIndex) -> None:
+    """
+    Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own work and Ceres run single-threaded, so results do not depend on it.
     """
 
 ORB_TH_HIGH: int = 100

@@ -196,5 +196,37 @@ TEST(LocalMapper, CullsKeyframesWhosePointsOthersSee) {
   for (const auto& [id, mp] : map.points()) EXPECT_EQ(mp->num_observations(), 3);
 }
 
+TEST(LocalMapper, CapsTheFixedKeyframesOfLocalBA) {
+  // Ten keyframes see the same 40 points; the BA of the last takes it and its best neighbour,
+  // and keeps at most three of the other eight fixed (by default twice the two in the window).
+  for (const int cap : {3, -1}) {
+    Map map;
+    Config config = mono_config();
+    config.max_local_keyframes_ba = 2;
+    config.max_fixed_keyframes_ba = cap;
+    LocalMapper mapper(config, map);
+    Frame f = make_frame(0);
+    std::vector<std::shared_ptr<KeyFrame>> kfs;
+    kfs.push_back(map.add_keyframe(f));
+    for (int i = 0; i < 40; ++i) {
+      map.add_point(kfs[0]->frame().camera().unproject(kfs[0]->frame().uv(i), 6.0), *kfs[0], i);
+    }
+    for (int i = 0; i < 40; ++i) f.set_map_point(i, kfs[0]->frame().map_point(i));
+    for (int k = 1; k < 10; ++k) {
+      kfs.push_back(map.add_keyframe(f));
+      for (int i = 0; i < 40; ++i) map.add_observation(f.map_point(i), *kfs[k], i);
+    }
+    for (const auto& kf : kfs) map.update_covisibility(*kf);
+    mapper.local_bundle_adjustment(*kfs[9]);
+    const LocalMappingStats& st = mapper.last_stats();
+    EXPECT_EQ(st.local_keyframes, 2);
+    const int fixed = cap >= 0 ? cap : 4;
+    EXPECT_EQ(st.dropped_fixed_keyframes, 8 - fixed);
+    // The best neighbour on equal weights is the lowest id, the map's first keyframe: it is
+    // free in the BA's window but held as the gauge, so it counts among the constant ones.
+    EXPECT_EQ(st.fixed_keyframes, fixed + 1);
+  }
+}
+
 }  // namespace
 }  // namespace motslam

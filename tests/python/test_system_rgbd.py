@@ -170,7 +170,8 @@ def test_a_blank_frame_is_lost_and_tracking_resumes(
         if i == 6:
             image = np.zeros_like(image)  # no features at all
         states.append(system.step(image, depth=gt_depths[i], timestamp=float(seq.times[i])))
-    assert [s.tracking_state for s in states] == ["ok"] * 6 + ["lost"] + ["ok"] * 5
+    # The frame after the blank one is tracked again from the kept velocity: "relocalized".
+    assert [s.tracking_state for s in states] == ["ok"] * 6 + ["lost", "relocalized"] + ["ok"] * 4
     _, poses = system.trajectory()
     assert seq.poses is not None
     # The lost frame holds the constant-velocity prediction; the next frames are tracked again.

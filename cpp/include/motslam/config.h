@@ -7,6 +7,7 @@
 
 #include "motslam/camera.h"
 #include "motslam/orb_extractor.h"
+#include "motslam/sort_tracker.h"
 
 namespace motslam {
 
@@ -69,17 +70,77 @@ struct Config {
   int max_local_keyframes_tracking = 80;
   /// Neighbour keyframes taken from each keyframe of the tracking local map (ORB-SLAM: 10).
   int local_map_neighbours = 10;
+  /// Check of the motion prior: a frame tracked through the constant-velocity model with fewer
+  /// than this fraction of the last frame's inliers (a repeated or skipped frame, a sudden jolt)
+  /// is tracked again without the prior (relocalisation against the reference and recent
+  /// keyframes) and the solution with more inliers is kept. <= 0 disables the check.
+  double prior_check_ratio = 0.5;
+  /// With depth, an inlier whose predicted depth differs from the measured one by more than
+  /// this fraction is inconsistent. The prior check also fires when more than
+  /// depth_check_max_fraction of the inliers with depth are, and it ranks its hypotheses (the
+  /// motion prior, 0, 2, 3, 4 and -1 times the velocity, relocalisation) by inliers minus
+  /// inconsistent ones: repetitive facades otherwise give many inliers at a wrong pose.
+  /// Relocalisation rejects a solution with more than this fraction inconsistent too.
+  double depth_check_tolerance = 0.2;
+  double depth_check_max_fraction = 0.3;
+  /// In the prior check, relocalisation (which ignores the prior) replaces the best hypothesis
+  /// along the motion only when its score is this many times higher and it does not put the
+  /// camera back by more than one frame's motion.
+  double relocalization_margin = 1.2;
+
+  // --- relocalisation and recovery ---
+  /// Keyframes tried when relocalising: the reference keyframe, then the newest ones.
+  int relocalization_keyframes = 10;
+  /// Brute-force descriptor matching against a keyframe's points (ORB-SLAM's SearchByBoW in
+  /// Relocalization: ratio 0.75, TH_LOW); a keyframe needs this many matches to be tried (15).
+  double relocalization_ratio = 0.75;
+  int relocalization_min_matches = 15;
+  /// PnP RANSAC (cv::solvePnPRansac, EPnP): iterations, inlier reprojection error (level-0 px)
+  /// and least inliers (ORB-SLAM: 300 iterations, 10 inliers).
+  int pnp_iterations = 300;
+  double pnp_reprojection_error = 4.0;
+  int pnp_min_inliers = 10;
+  /// Inliers needed to accept a relocalisation, and after the local-map search in the fps frames
+  /// that follow it (ORB-SLAM: 50).
+  int relocalization_min_inliers = 50;
+  /// Lost frames (relocalisation failing) before a new map is started: from the frame's depth
+  /// (kMotslam, kRgbd) or by a new two-view initialisation (kMono), anchored at the
+  /// constant-velocity prediction so that the trajectory stays continuous.
+  int relocalization_max_frames = 5;
 
   // --- keyframes ---
   /// Tracked points vs reference keyframe's (ORB-SLAM: 0.75 with depth, 0.9 monocular).
   double keyframe_ratio = 0.75;
   double keyframe_ratio_mono = 0.9;
+  /// The synchronous mapper is always idle, so ORB-SLAM's "mapper idle" condition becomes a
+  /// least number of frames since the last keyframe (ORB-SLAM's mMinFrames is 0). Monocular
+  /// frames otherwise almost all become keyframes in forward motion (0.3 s per frame); KITTI
+  /// seq06 frames 0-50: 50 keyframes, Sim3 APE 0.037 % with 0; 21 and 0.056 % with 3.
+  int keyframe_min_frames = 0;
+  int keyframe_min_frames_mono = 3;
+  /// Monocular: below this fraction of the reference keyframe's tracked points a keyframe is
+  /// made even before keyframe_min_frames_mono frames passed.
+  double keyframe_urgent_ratio_mono = 0.5;
   /// A keyframe is needed when fewer than close_tracked_min close points are tracked and more
   /// than close_untracked_min close keypoints are not (ORB-SLAM: 100 and 70).
   int close_tracked_min = 100;
   int close_untracked_min = 70;
   /// New points per keyframe from depth: every close one, at least this many (ORB-SLAM: 100).
   int keyframe_min_new_points = 100;
+
+  // --- objects (kMotslam only; kRgbd, the paper's baseline, and kMono ignore detections) ---
+  /// Detections scoring below this are dropped before SORT (the paper: 0.9).
+  double min_detection_score = 0.9;
+  /// SORT on the kept detections' 2D boxes.
+  SortConfig sort;
+  /// Instance masks are dilated by this many pixels when labelling keypoints (boxes, when the
+  /// frame has no masks, are grown by it). Labelled keypoints (a confirmed track's id, or
+  /// kUnconfirmedLabel on a detected object without one) stay out of pose optimisation, depth
+  /// lifting and background triangulation.
+  int mask_margin_px = 2;
+  /// A confirmed track (matched at least twice) missed for at most this many frames labels
+  /// the keypoints in its predicted box (0: only this frame's detections label keypoints).
+  int missed_track_frames = 0;
 
   // --- local mapping ---
   /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors). Off
@@ -93,6 +154,9 @@ struct Config {
   int covisibility_min_weight = 15;
   /// Keyframes optimised in local BA: the new one and its best covisible neighbours.
   int max_local_keyframes_ba = 20;
+  /// Fixed keyframes in local BA (the second ring, those seeing most local points first);
+  /// < 0: twice the number of free keyframes.
+  int max_fixed_keyframes_ba = -1;
   /// Levenberg-Marquardt iterations of the two local-BA rounds (ORB-SLAM: 5 and 10).
   int ba_iterations_robust = 5;
   int ba_iterations_refine = 10;

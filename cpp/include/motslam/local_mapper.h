@@ -19,6 +19,7 @@ namespace motslam {
 struct LocalMappingStats {
   int local_keyframes = 0;    ///< keyframes optimised
   int fixed_keyframes = 0;    ///< keyframes held constant
+  int dropped_fixed_keyframes = 0;  ///< second-ring keyframes left out by the cap
   int local_points = 0;       ///< points optimised
   int ba_outliers = 0;        ///< observations erased after the BA
   int culled_points = 0;      ///< recent points culled

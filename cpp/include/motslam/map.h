@@ -34,6 +34,11 @@ class Map {
   /// Marks `kf` bad, removes its observations and its covisibility edges.
   void erase_keyframe(const std::shared_ptr<KeyFrame>& kf);
 
+  /// Starts an empty map (after tracking was lost for good): every point is marked bad and the
+  /// keyframes and points leave the map. Ids keep counting, and the keyframes themselves are
+  /// left as they are, so whoever still holds one (a trajectory record) keeps its last pose.
+  void reset();
+
   /// Recomputes the representative descriptor, normal and distance range of `mp` from its
   /// observations (ORB-SLAM's ComputeDistinctiveDescriptors and UpdateNormalAndDepth).
   void update_point(MapPoint& mp) const;

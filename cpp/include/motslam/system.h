@@ -17,6 +17,7 @@
 #include "motslam/map.h"
 #include "motslam/orb_extractor.h"
 #include "motslam/se3.h"
+#include "motslam/sort_tracker.h"
 #include "motslam/tracker.h"
 
 namespace motslam {
@@ -40,6 +41,16 @@ struct FrameInput {
   Detections detections;
 };
 
+/// A tracked object of the frame: a confirmed SORT track matched to one of this frame's
+/// detections (DESIGN section 3's out.objects; the 3D pose and size come with a later issue).
+struct TrackedObject {
+  int track_id = 0;            ///< stable id, >= 1
+  int label = 0;               ///< class id
+  double score = 0.0;          ///< the matched detection's score
+  Eigen::Vector4d box = Eigen::Vector4d::Zero();  ///< x1 y1 x2 y2 (px), the filter's box
+  int detection_index = -1;    ///< index of the matched detection in the step's input
+};
+
 struct StepResult {
   long frame_id = -1;
   SE3 T_wc;                 ///< camera -> world at the end of the step
@@ -47,6 +58,10 @@ struct StepResult {
   std::string tracking_state = "initializing";
   int num_tracked = 0;      ///< inlier map points of the frame
   bool is_keyframe = false;
+  /// kMotslam: the confirmed tracks matched in this frame, in increasing track id; else empty.
+  std::vector<TrackedObject> objects;
+  /// Keypoints labelled as objects (kept out of the camera tracking), kMotslam only.
+  int num_object_keypoints = 0;
 };
 
 class System {
@@ -77,6 +92,15 @@ class System {
   void validate(const FrameInput& input) const;
 
  private:
+  /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
+  /// dropped too), then the frame's keypoint labels from the instance map (or the boxes).
+  void track_objects(const Detections& detections, Frame& frame, StepResult& out);
+  /// Labels from the kept detections' masks (or boxes when there are none).
+  std::vector<int> label_detections(const Detections& d, const std::vector<int>& kept,
+                                    const SortTracker::Boxes& boxes,
+                                    const std::vector<Track>& tracks, const Frame& frame) const;
+
+ private:
   struct FrameRecord {
     double timestamp;
     SE3 T_wc;                           // at tracking time
@@ -91,6 +115,7 @@ class System {
   std::unique_ptr<LocalMapper> mapper_;
   std::vector<FrameRecord> records_;
   std::vector<Detections> detections_;  // of the last frame only (later issues use them)
+  SortTracker sort_;
   long next_frame_id_ = 0;
   mutable std::mutex mutex_;  // one step at a time; readers wait for it
 };

@@ -1,11 +1,13 @@
 #pragma once
 
 // Camera tracking (ORB-SLAM's Tracking): metric initialisation from the first frame with enough
-// depth (kMotslam, kRgbd) or two-view initialisation (kMono), a constant-velocity motion model with projection search
-// against the last frame, a reference-keyframe fallback by descriptor matching, then a
-// projection search against the local map, a pose-only optimisation after each search, and the
-// keyframe decision. New keyframes are made here (points lifted from depth); LocalMapper
-// refines them.
+// depth (kMotslam, kRgbd) or two-view initialisation (kMono), a constant-velocity motion model
+// with projection search against the last frame (checked against other hypotheses when it keeps
+// too few inliers), a reference-keyframe fallback by descriptor matching, relocalisation
+// (Relocalizer) and new maps after a loss, then a projection search against the local map, a
+// pose-only optimisation after each search, and the keyframe decision. Keypoints labelled as
+// objects (Frame::label != 0) take no part. New keyframes are made here (points lifted from
+// depth); LocalMapper refines them.
 
 #include <memory>
 #include <optional>
@@ -17,12 +19,25 @@
 #include "motslam/keyframe.h"
 #include "motslam/map.h"
 #include "motslam/pose_optimizer.h"
+#include "motslam/relocalizer.h"
 
 namespace motslam {
 
-enum class TrackingState { kInitializing, kOk, kLost };
+/// Per-frame tracking state (StepResult.tracking_state gives the names):
+/// - kInitializing "initializing": no map yet (waiting for depth or for a second view); the
+///   frame has no pose in the trajectory.
+/// - kOk "ok": tracked against the map (motion model or reference keyframe, then local map).
+/// - kLost "lost": tracking and relocalisation failed; the pose is the constant-velocity
+///   prediction from the last tracked frame.
+/// - kRelocalized "relocalized": tracked again after lost frames, or recovered within the frame
+///   by relocalisation against recent keyframes when both the motion model and the reference
+///   keyframe failed.
+/// - kNewMap "new_map": relocalisation failed for Config.relocalization_max_frames frames and a
+///   new map was started at this frame (from its depth, or by a new two-view initialisation in
+///   kMono), anchored at the predicted pose so that the trajectory stays continuous.
+enum class TrackingState { kInitializing, kOk, kLost, kRelocalized, kNewMap };
 
-/// "initializing" | "ok" | "lost".
+/// "initializing" | "ok" | "lost" | "relocalized" | "new_map".
 std::string tracking_state_name(TrackingState state);
 
 struct TrackResult {
@@ -31,9 +46,11 @@ struct TrackResult {
   int num_tracked = 0;
   /// The keyframe made from this frame, if one was (the caller runs local mapping on it).
   std::shared_ptr<KeyFrame> new_keyframe;
-  /// Monocular initialisation only: the first keyframe, made from the earlier reference frame
-  /// (identity pose); new_keyframe is the second.
+  /// Two-view initialisation only: the first keyframe, made from the earlier reference frame;
+  /// new_keyframe is the second.
   std::shared_ptr<KeyFrame> initial_keyframe;
+  /// The motion-model solution failed the prior check and a prior-free one replaced it.
+  bool prior_rejected = false;
 };
 
 class Tracker {
@@ -42,10 +59,11 @@ class Tracker {
   Tracker(const Config& config, Map& map);
 
   /// Estimates frame.T_cw(), associates its keypoints with map points and decides whether it
-  /// becomes a keyframe. A failed frame is reported lost; its pose is the motion model's
-  /// prediction and, when it has enough depth, a new keyframe with fresh points is made from it
-  /// so that tracking resumes at the next frame (the trajectory stays continuous); otherwise the
-  /// next frame searches the last tracked frame's points.
+  /// becomes a keyframe. Order: motion model (checked against a prior-free relocalisation when
+  /// it keeps too few inliers, Config.prior_check_ratio), reference keyframe, relocalisation;
+  /// each followed by the local-map search. A failed frame is reported lost with the
+  /// constant-velocity prediction; after Config.relocalization_max_frames such frames a new map
+  /// starts (see TrackingState). Never throws for content (blank, repeated or unrelated images).
   TrackResult track(Frame& frame);
 
   TrackingState state() const { return state_; }
@@ -53,15 +71,32 @@ class Tracker {
   const std::shared_ptr<KeyFrame>& reference_keyframe() const { return reference_kf_; }
 
  private:
-  bool initialize(Frame& frame);
+  /// Frames while no map exists (first initialisation or a kMono re-initialisation).
+  TrackResult track_initializing(Frame& frame);
+  /// The first map from the frame's depth, the frame at pose `anchor`.
+  bool initialize(Frame& frame, const SE3& anchor);
   /// Two-view initialisation (kMono): keeps a reference frame, matches the frame against it
   /// (brute force with the rotation check), runs TwoViewInitializer and on success makes the two
   /// keyframes and their points (median depth 1), refines them with a BA over both and returns
-  /// true (result.initial_keyframe, result.new_keyframe set).
-  bool initialize_monocular(Frame& frame, TrackResult& result);
-  bool track_motion_model(Frame& frame);
+  /// true (result.initial_keyframe, result.new_keyframe set). When re-initialising after a
+  /// loss, the map is then moved to the reference frame's predicted pose and scaled so that the
+  /// baseline matches the last velocity. `anchor` is the frame's predicted pose.
+  bool initialize_monocular(Frame& frame, const SE3& anchor, TrackResult& result);
+  void set_init_reference(const Frame& frame, const SE3& T_cw);
+  /// Projection search of the last frame's points from pose `prior`, then pose optimisation.
+  bool track_motion_model(Frame& frame, const SE3& prior);
+  /// Whether the motion-model solution needs checking (Config.prior_check_ratio and the depth
+  /// agreement), and the score that ranks the hypotheses: inliers, less twice the inliers at a
+  /// depth that disagrees with the measured one.
+  bool prior_suspicious(const Frame& frame) const;
+  int prior_score(const Frame& frame) const;
   bool track_reference_keyframe(Frame& frame);
+  /// Relocalisation against the reference keyframe and the newest keyframes.
+  bool relocalize(Frame& frame);
+  /// Local-map search and pose optimisation; true when enough inliers remain. The map points'
+  /// visible / found counters are only updated by commit_counters, for the solution kept.
   bool track_local_map(Frame& frame);
+  void commit_counters(const Frame& frame);
   /// Optimises frame.T_cw over its background associations, clears the outliers' associations
   /// and returns the number of inliers (0 when the optimiser did not run).
   int optimize_pose(Frame& frame);
@@ -70,6 +105,8 @@ class Tracker {
   int search_local_points(Frame& frame);
   bool need_keyframe(const Frame& frame) const;
   std::shared_ptr<KeyFrame> create_keyframe(Frame& frame);
+  /// A lost frame: after enough of them, a new map (TrackingState::kNewMap).
+  void handle_lost(Frame& frame, const SE3& predicted, TrackResult& result);
   /// Lifts every background keypoint with depth of `kf` (the nearest first; all those closer
   /// than close_depth and at least `min_points` in all) unless it already has a point.
   void add_depth_points(KeyFrame& kf, Frame& frame, int min_points, bool all);
@@ -78,16 +115,24 @@ class Tracker {
   Config config_;
   Map& map_;
   PoseOptimizer optimizer_;
+  Relocalizer relocalizer_;
   TrackingState state_ = TrackingState::kInitializing;
   std::optional<Frame> last_frame_;
   std::optional<Frame> init_reference_;  // kMono, before initialisation
+  SE3 init_reference_T_cw_;              // its predicted pose when re-initialising
+  bool reinitializing_ = false;          // kMono: a new two-view map after a loss
   SE3 velocity_;  // T_cw(current) * T_cw(last)^-1
   bool has_velocity_ = false;
   std::shared_ptr<KeyFrame> reference_kf_;
   std::vector<std::shared_ptr<KeyFrame>> local_keyframes_;
   std::vector<std::shared_ptr<MapPoint>> local_points_;
+  std::vector<std::shared_ptr<MapPoint>> visible_points_;  // of the last local-map search
+  long search_stamp_ = 0;  // one per local-map search (MapPoint bookkeeping)
   long last_keyframe_frame_id_ = -1;
+  long last_relocalization_frame_id_ = -1000000;
+  int lost_frames_ = 0;
   int inliers_ = 0;
+  int last_inliers_ = 0;  // of the last tracked frame
 };
 
 }  // namespace motslam
