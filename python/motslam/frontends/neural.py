@@ -1,0 +1,207 @@
+"""The neural front-end: the paper's networks run on each frame (DESIGN sections 1 and 6).
+
+Per frame: Mask R-CNN gives 2D boxes and instance masks, DD3D gives 3D boxes, BTS gives the
+depth map; :func:`motslam.frontends.merge.merge_detections` drops low scores and attaches the
+3D boxes to the 2D detections. Each network is optional: without Mask R-CNN there are no masks
+(the detections are DD3D's, with their projected boxes), without DD3D no 3D boxes (NaN rows),
+without BTS no depth.
+
+:meth:`NeuralFrontend.from_weights` builds the networks from a folder of checkpoints with the
+names of :data:`WEIGHT_FILES` (none are shipped; see each network's module for the expected
+checkpoint and how to convert the official one).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from motslam.data import Sequence
+from motslam.frame import Detections
+from motslam.frontends.base import Frontend
+from motslam.frontends.merge import (
+    Detections3DLike,
+    InstanceDetections2D,
+    MergeConfig,
+    merge_detections,
+)
+
+#: Checkpoint file name of each network in a weights folder.
+WEIGHT_FILES: dict[str, str] = {
+    "maskrcnn": "maskrcnn_r50_fpn.pth",
+    "dd3d": "dd3d_dla34_kitti.pth",
+    "bts": "bts_densenet161_kitti.pth",
+}
+NETWORKS = tuple(WEIGHT_FILES)
+
+
+class InstanceDetector(Protocol):
+    """A 2D instance detector (:class:`motslam.nets.maskrcnn.MaskRCNN`)."""
+
+    def detect(self, image: npt.NDArray[np.uint8]) -> InstanceDetections2D: ...
+
+
+class BoxDetector3D(Protocol):
+    """A monocular 3D box detector (:class:`motslam.nets.dd3d.DD3D`)."""
+
+    def detect(
+        self, image: npt.NDArray[np.uint8], K: npt.NDArray[np.float64]
+    ) -> Detections3DLike: ...
+
+
+class DepthPredictor(Protocol):
+    """A monocular depth network (:class:`motslam.nets.bts.BTS`)."""
+
+    def predict(self, image: npt.NDArray[np.uint8], focal: float) -> npt.NDArray[np.float32]: ...
+
+
+def _rgb(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    if image.ndim == 2:
+        return np.repeat(image[:, :, None], 3, axis=2)
+    return image
+
+
+class NeuralFrontend(Frontend):
+    """Per-frame :class:`~motslam.frame.FrameInput` from the networks' outputs.
+
+    Args:
+        sequence: a :class:`~motslam.data.Sequence` or the path of a sequence folder (only its
+            images, calib and times are used).
+        maskrcnn: 2D instance detector with ``.detect(image)``, or None.
+        dd3d: 3D detector with ``.detect(image, K)``, or None.
+        bts: depth network with ``.predict(image, focal)``, or None.
+        device: networks that are torch modules are moved to this device.
+        merge: score thresholds and 2D/3D matching (:class:`MergeConfig`).
+
+    The networks run once per frame (the last frame's outputs are kept, so ``front[i]`` runs
+    them once); ``timings_ms`` collects each network's milliseconds per call.
+    """
+
+    def __init__(
+        self,
+        sequence: Sequence | str | os.PathLike[str],
+        maskrcnn: InstanceDetector | None = None,
+        dd3d: BoxDetector3D | None = None,
+        bts: DepthPredictor | None = None,
+        device: str = "cpu",
+        merge: MergeConfig | None = None,
+    ) -> None:
+        seq = sequence if isinstance(sequence, Sequence) else Sequence(sequence)
+        super().__init__(seq)
+        for name, net, method in (
+            ("maskrcnn", maskrcnn, "detect"),
+            ("dd3d", dd3d, "detect"),
+            ("bts", bts, "predict"),
+        ):
+            if net is not None and not callable(getattr(net, method, None)):
+                raise ValueError(f"{name}: expected an object with a .{method}() method")
+            to = getattr(net, "to", None)
+            if net is not None and callable(to) and hasattr(net, "parameters"):
+                to(device)
+        self.maskrcnn = maskrcnn
+        self.dd3d = dd3d
+        self.bts = bts
+        self.device = device
+        self.merge = merge if merge is not None else MergeConfig()
+        self.camera = seq.camera
+        self.K = np.asarray(seq.K, dtype=np.float64)
+        self.timings_ms: dict[str, list[float]] = {name: [] for name in NETWORKS}
+        self._cached: tuple[int, npt.NDArray[np.float32] | None, Detections] | None = None
+
+    @classmethod
+    def from_weights(
+        cls,
+        weights_dir: str | os.PathLike[str],
+        sequence: Sequence | str | os.PathLike[str],
+        *,
+        networks: Iterable[str] = NETWORKS,
+        device: str = "cpu",
+        merge: MergeConfig | None = None,
+        options: dict[str, dict[str, Any]] | None = None,
+    ) -> NeuralFrontend:
+        """The front-end with the networks of ``networks`` loaded from ``weights_dir``.
+
+        Files: :data:`WEIGHT_FILES` (``maskrcnn_r50_fpn.pth``, ``dd3d_dla34_kitti.pth``,
+        ``bts_densenet161_kitti.pth``). ``options[name]`` are extra keyword arguments of that
+        network's constructor. Raises :class:`~motslam.nets.checkpoint.CheckpointError` (a
+        ``ValueError``) naming every missing file before any network is built.
+        """
+        from motslam.nets.checkpoint import CheckpointError
+
+        wanted = list(networks)
+        unknown = [n for n in wanted if n not in WEIGHT_FILES]
+        if unknown:
+            raise ValueError(f"networks: expected names among {NETWORKS}, got {unknown}")
+        folder = Path(weights_dir)
+        paths = {name: folder / WEIGHT_FILES[name] for name in wanted}
+        missing = [str(p) for p in paths.values() if not p.is_file()]
+        if missing:
+            raise CheckpointError(
+                f"{', '.join(missing)}: checkpoint file not found (a weights folder holds "
+                + ", ".join(f"{WEIGHT_FILES[n]} ({n})" for n in NETWORKS)
+                + "; no weights are shipped)"
+            )
+        opts = options or {}
+        built: dict[str, Any] = {}
+        if "maskrcnn" in paths:
+            from motslam.nets.maskrcnn import MaskRCNN
+
+            built["maskrcnn"] = MaskRCNN(
+                paths["maskrcnn"], device=device, **opts.get("maskrcnn", {})
+            )
+        if "dd3d" in paths:
+            from motslam.nets.dd3d import DD3D
+
+            built["dd3d"] = DD3D(paths["dd3d"], device=device, **opts.get("dd3d", {}))
+        if "bts" in paths:
+            from motslam.nets.bts import BTS
+
+            built["bts"] = BTS(paths["bts"], device=device, **opts.get("bts", {}))
+        return cls(sequence, device=device, merge=merge, **built)
+
+    # ------------------------------------------------------------------ per frame
+
+    def _timed(self, name: str, call: Any, *args: Any) -> Any:
+        start = time.perf_counter()
+        out = call(*args)
+        self.timings_ms[name].append(1000.0 * (time.perf_counter() - start))
+        return out
+
+    def _run(self, i: int) -> tuple[npt.NDArray[np.float32] | None, Detections]:
+        if self._cached is not None and self._cached[0] == i:
+            return self._cached[1], self._cached[2]
+        image = _rgb(self.sequence.image(i))
+        height, width = image.shape[:2]
+        depth: npt.NDArray[np.float32] | None = None
+        if self.bts is not None:
+            depth = np.asarray(
+                self._timed("bts", self.bts.predict, image, float(self.K[0, 0])),
+                dtype=np.float32,
+            )
+            if depth.shape != (height, width):
+                raise ValueError(
+                    f"bts: predicted depth of shape {depth.shape}, expected ({height}, {width})"
+                )
+        instances = None
+        if self.maskrcnn is not None:
+            instances = self._timed("maskrcnn", self.maskrcnn.detect, image)
+        boxes3d = None
+        if self.dd3d is not None:
+            boxes3d = self._timed("dd3d", self.dd3d.detect, image, self.K)
+        detections = merge_detections(instances, boxes3d, self.camera, self.merge)
+        self._cached = (i, depth, detections)
+        return depth, detections
+
+    def depth(self, i: int) -> npt.NDArray[np.float32] | None:
+        """BTS's depth of frame ``i`` (None without BTS)."""
+        return self._run(i)[0]
+
+    def detections(self, i: int) -> Detections:
+        """The merged detections of frame ``i``."""
+        return self._run(i)[1]
