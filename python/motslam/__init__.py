@@ -9,7 +9,10 @@ The public API::
 
 Sub-packages: :mod:`motslam.data` (file formats), :mod:`motslam.sim` (synthetic world),
 :mod:`motslam.frontends` (per-frame inputs), :mod:`motslam.eval` (metrics),
-:mod:`motslam.run` (a whole sequence, as ``motslam run`` does).
+:mod:`motslam.run` (a whole sequence, as ``motslam run`` does), :mod:`motslam.loaders` (KITTI raw,
+KITTI tracking, sequence folders, folders of images), :mod:`motslam.viz` (plots, overlays,
+rerun), :mod:`motslam.config_file` (settings as YAML/JSON), :mod:`motslam.nets` (the networks,
+PyTorch), :mod:`motslam.validation` (the checks ``System.step`` runs on each frame).
 """
 
 from motslam._core import SE3, SO3, PinholeCamera, Sim3, __version__

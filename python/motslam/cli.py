@@ -1,4 +1,4 @@
-"""The ``motslam`` command line: ``synth``, ``eval`` and ``demo``.
+"""The ``motslam`` command line: ``demo``, ``run``, ``synth``, ``eval`` and ``plot``.
 
 Each sub-command is a thin shell over a library function, so everything the command line does
 can also be done from Python.
@@ -71,16 +71,100 @@ def _add_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "truth of the sequence folder; writes RESULT_DIR/metrics.json and prints the tables.",
     )
     p.add_argument("result_dir", type=Path, help="folder written by `motslam run`")
-    p.add_argument("--gt", required=True, type=Path, help="sequence folder with ground truth")
+    p.add_argument(
+        "--gt",
+        type=Path,
+        default=None,
+        help="sequence folder with the ground truth (poses.txt, times.txt, label_02.txt); "
+        "default: the one the run recorded in its run.json (the sequence folder, or the "
+        "run's ground_truth/ for KITTI and image-folder sources)",
+    )
     p.add_argument("--json", action="store_true", help="print metrics.json instead of tables")
     p.set_defaults(func=_cmd_eval)
+
+
+def _recorded_gt(result_dir: Path) -> Path:
+    path = result_dir / "run.json"
+    gt = json.loads(path.read_text()).get("gt_dir") if path.is_file() else None
+    if not gt:
+        raise ValueError(
+            f"gt: {result_dir} records no ground truth (no run.json with gt_dir); give --gt"
+        )
+    return Path(gt)
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     from motslam.eval import evaluate_results, format_metrics
 
-    metrics = evaluate_results(args.result_dir, args.gt)
+    gt = args.gt if args.gt is not None else _recorded_gt(args.result_dir)
+    traj = args.result_dir / "trajectory.txt"
+    if traj.is_file() and not traj.read_text().strip():
+        raise ValueError(
+            f"result_dir: {traj} has no poses (the run never initialised); nothing to score"
+        )
+    metrics = evaluate_results(args.result_dir, gt)
     print(json.dumps(metrics, indent=2) if args.json else format_metrics(metrics))
+    print(f"wrote {args.result_dir / 'metrics.json'}", file=sys.stderr)
+    return 0
+
+
+def _add_plot(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="draw a run: trajectory coloured by error, top-down map, per-frame overlays",
+        description="Draw the pictures of a result folder into --out: trajectory.png (the "
+        "estimate against the ground truth, Sim(3)-aligned, coloured by APE as evo draws it), "
+        "topdown.png (camera path, map points, object tracks and boxes seen from above), "
+        "overlays/NNNNNN.png (2D boxes with ids, projected 3D boxes, keypoints where the run "
+        "has them) and overlays.gif. Images come from the run's source (run.json) or --gt.",
+    )
+    p.add_argument("result_dir", type=Path, help="folder written by `motslam run`")
+    p.add_argument(
+        "--gt",
+        type=Path,
+        default=None,
+        help="sequence folder with ground truth; default: the one recorded in run.json",
+    )
+    p.add_argument("--out", required=True, type=Path, help="folder for the pictures (created)")
+    p.add_argument(
+        "--overlays",
+        type=int,
+        default=8,
+        metavar="N",
+        help="number of evenly spaced frames drawn as overlays (0: none; default 8)",
+    )
+    p.add_argument(
+        "--every",
+        type=int,
+        default=None,
+        metavar="K",
+        help="draw an overlay every K frames instead of N evenly spaced ones",
+    )
+    p.add_argument("--no-gif", action="store_true", help="no overlays.gif")
+    p.add_argument("--fps", type=float, default=10.0, help="frame rate of the GIF (default 10)")
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from motslam.viz import write_plots
+
+    gt = args.gt
+    if gt is None:
+        try:
+            gt = _recorded_gt(args.result_dir)
+        except ValueError:
+            gt = None
+    paths = write_plots(
+        args.result_dir,
+        args.out,
+        gt_dir=gt,
+        overlays=args.overlays,
+        every=args.every,
+        gif=not args.no_gif,
+        gif_fps=args.fps,
+    )
+    for path in paths:
+        print(f"wrote {path}")
     return 0
 
 
@@ -90,13 +174,15 @@ def _add_demo(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="the main job on the embedded default: render a synthetic sequence, run, score",
         description="Render the default synthetic sequence (urban scenario: oncoming and "
         "crossing traffic, pedestrians, cyclists), write preview images of it, run the system "
-        "on it with the oracle front-end, and print the camera APE/RPE against ground truth.",
+        "on it with the oracle front-end, and print the camera APE/RPE against ground truth. "
+        "Then `motslam plot OUT/run --out OUT/plots` draws the pictures.",
     )
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder")
-    p.add_argument("--scenario", default="urban", help="scenario to render")
+    p.add_argument("--scenario", default="urban", help="scenario to render (see `synth`)")
     p.add_argument("--frames", type=int, default=60, help="number of frames")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (as --no-progress)")
     p.set_defaults(func=_cmd_demo)
 
 
@@ -109,12 +195,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"wrote synthetic sequence {seq_dir}")
     for path in write_preview(seq_dir, args.out / "preview"):
         print(f"wrote preview {path}")
+    progress = not (args.no_progress or args.quiet)
     result = run_sequence(
-        seq_dir, args.out / "run", frontend="oracle", seed=args.seed, progress=not args.no_progress
+        seq_dir, args.out / "run", frontend="oracle", seed=args.seed, progress=progress
     )
     print(f"wrote results {result.out_dir}")
     if result.metrics is not None:
         print(format_metrics(result.metrics))
+    print(f"next: motslam plot {result.out_dir} --out {args.out / 'plots'}")
     return 0
 
 
@@ -123,56 +211,169 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
     p = sub.add_parser(
         "run",
-        help="run the SLAM system over a sequence folder",
-        description="Run motslam over a sequence folder (DESIGN section 4) and write "
-        "trajectory.txt (TUM, camera to world), trajectory_kitti.txt, states.txt and, when the "
-        "sequence has ground truth, metrics.json. A folder holding only image_02/ and calib.txt "
-        "runs monocular with no detections.",
+        help="run the SLAM system over a sequence, a KITTI drive or a folder of images",
+        description="Run motslam over SOURCE and write into --out: trajectory.txt (TUM, camera "
+        "to world), trajectory_kitti.txt, states.txt, map_points.txt, config.yaml, run.json "
+        "and, when the source has ground truth, ground_truth/ and metrics.json (printed). "
+        "SOURCE is a motslam sequence folder (image_02/ + calib.txt; one holding only those "
+        "runs monocular with no detections), a KITTI raw drive (image_02/data, oxts/data, "
+        "calib_*.txt beside it or in its parent), a KITTI tracking folder "
+        "(training/image_02/SEQ with --seq) or, with --intrinsics, a folder of images.",
     )
-    p.add_argument("seq", type=Path, help="sequence folder")
-    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument(
+        "source",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="sequence folder, KITTI raw drive, KITTI tracking folder or folder of images",
+    )
+    p.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    p.add_argument(
+        "--images",
+        type=Path,
+        default=None,
+        help="a plain folder of images (PNG/JPEG, name order) instead of SOURCE; needs "
+        "--intrinsics",
+    )
+    p.add_argument(
+        "--intrinsics",
+        default=None,
+        metavar="FX,FY,CX,CY",
+        help="pinhole intrinsics in pixels of a folder of images, e.g. 718.9,718.9,607.2,185.2",
+    )
+    p.add_argument("--seq", default=None, help="KITTI tracking sequence number, e.g. 0003")
     p.add_argument(
         "--frontend",
-        choices=FRONTENDS,
+        choices=(*FRONTENDS, "neural"),
         default=None,
-        help="per-frame inputs: oracle (ground truth degraded to network error levels), "
-        "precomputed (real detections of a replay sequence), none (images only); default: "
-        "oracle where the sequence has ground truth, else none",
+        help="per-frame inputs of a sequence folder: oracle (ground truth degraded to network "
+        "error levels), precomputed (real detections of a replay sequence), neural (Mask R-CNN, "
+        "DD3D and BTS on the CPU, checkpoints from --weights), none (images only); default: "
+        "oracle where the sequence has ground truth, else none. Other sources give images only",
+    )
+    p.add_argument(
+        "--weights",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="checkpoint folder of --frontend neural: maskrcnn_r50_fpn.pth, dd3d_dla34_kitti.pth, "
+        "bts_densenet161_kitti.pth (none are shipped; see the README)",
+    )
+    p.add_argument(
+        "--networks",
+        default="maskrcnn,dd3d,bts",
+        metavar="LIST",
+        help="networks of --frontend neural, comma-separated (default maskrcnn,dd3d,bts); "
+        "without bts there is no depth and the run is monocular",
     )
     p.add_argument(
         "--mode",
         choices=MODES,
         default=None,
         help="motslam (default), rgbd (the baseline: every point from depth), mono (no depth); "
-        "default mono when the front-end gives no depth",
+        "default: the --config file's mode, else mono when the front-end gives no depth",
     )
-    p.add_argument("--start", type=int, default=0, help="first frame")
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="settings file (.yaml or .json, as the config.yaml a run writes); keys left out "
+        "keep their defaults; the camera always comes from the source",
+    )
+    p.add_argument("--start", type=int, default=0, help="first frame (default 0)")
     p.add_argument("--end", type=int, default=None, help="frame to stop before (default: all)")
     p.add_argument("--seed", type=int, default=0, help="seed of the oracle's noise")
+    p.add_argument(
+        "--rerun",
+        type=Path,
+        default=None,
+        metavar="FILE.rrd",
+        help="also log images, points, boxes and poses over time to a rerun recording "
+        "(needs the rerun-sdk package; open with `rerun FILE.rrd`)",
+    )
+    p.add_argument("--no-eval", action="store_true", help="do not score against ground truth")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress bar and no metric tables printed"
+    )
     p.set_defaults(func=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from motslam.config_file import load_config
     from motslam.eval import format_metrics
-    from motslam.run import run_sequence
+    from motslam.run import describe_source, open_source, run_loader
 
-    result = run_sequence(
-        args.seq,
-        args.out,
-        frontend=args.frontend,
-        mode=args.mode,
-        start=args.start,
-        end=args.end,
-        seed=args.seed,
-        progress=not args.no_progress,
-    )
+    if args.images is not None:
+        if args.source is not None:
+            raise ValueError("source: give either SOURCE or --images DIR, not both")
+        if args.intrinsics is None:
+            raise ValueError("intrinsics: --images needs --intrinsics fx,fy,cx,cy")
+        source = args.images
+    elif args.source is None:
+        raise ValueError("source: expected SOURCE (a folder) or --images DIR")
+    else:
+        source = args.source
+    config = None
+    mode = args.mode
+    if args.config is not None:
+        config = load_config(args.config)
+        if mode is None and _file_sets(args.config, "mode"):
+            mode = config.mode
+    if args.frontend == "neural":
+        from motslam.run import open_neural_source
+
+        if args.weights is None:
+            raise ValueError("weights: --frontend neural needs --weights DIR (a checkpoint folder)")
+        networks = [n.strip() for n in args.networks.split(",") if n.strip()]
+        loader = open_neural_source(source, args.weights, networks)
+    else:
+        loader = open_source(source, args.frontend, args.seed, args.seq, args.intrinsics)
+    on_step = None
+    logger = None
+    if args.rerun is not None:
+        from motslam.viz.rerun_log import RerunLogger
+
+        logger = RerunLogger(args.rerun, loader.camera, name=loader.name)
+        on_step = logger.on_step
+    info = describe_source(source, args.seed, args.seq, args.intrinsics)
+    try:
+        result = run_loader(
+            loader,
+            args.out,
+            mode=mode,
+            start=args.start,
+            end=args.end,
+            config=config,
+            progress=not (args.no_progress or args.quiet),
+            evaluate=not args.no_eval,
+            on_step=on_step,
+            source_info=info,
+        )
+    finally:
+        if logger is not None:
+            logger.close()
     lost = sum(s == "lost" for s in result.states)
-    print(f"tracked {len(result.T_wc)} of {len(result.states)} frames ({lost} lost)")
+    fps = len(result.step_seconds) / max(sum(result.step_seconds), 1e-9)
+    print(
+        f"tracked {len(result.T_wc)} of {len(result.states)} frames ({lost} lost), "
+        f"{fps:.1f} frames/s in step"
+    )
     print(f"wrote {result.out_dir}")
-    if result.metrics is not None:
+    if logger is not None:
+        print(f"wrote rerun recording {args.rerun}")
+    if result.metrics is not None and not args.quiet:
         print(format_metrics(result.metrics))
     return 0
+
+
+def _file_sets(path: Path, key: str) -> bool:
+    """Whether a settings file sets ``key`` at its top level."""
+    import yaml
+
+    data = yaml.safe_load(path.read_text())  # JSON is YAML too
+    return isinstance(data, dict) and key in data
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -186,6 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_synth(sub)
     _add_eval(sub)
+    _add_plot(sub)
     return parser
 
 
@@ -194,7 +396,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError, ImportError) as err:
         print(f"motslam {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -129,21 +129,27 @@ def evaluate_results(
         has_scores = len(hyp) > 0 and bool(np.all(np.isfinite(hyp.score)))
         if not has_scores:
             notes.append(f"detection AP skipped: {tracks_path} has no score on some row")
+        # Tracks without 3D states (KITTI's -1 dimensions) are scored in 2D only.
+        with_3d = bool(len(hyp) > 0 and np.any(np.all(hyp.dims > 0, axis=1)))
+        if not with_3d:
+            notes.append(f"3D metrics skipped: {tracks_path} has no 3D boxes")
+        modes = {m: t for m, t in DEFAULT_IOU.items() if with_3d or m == "2d"}
+        ap_metrics = ("bev", "3d", "2d") if with_3d else ("2d",)
         for cls in classes:
             if not (np.any(gt.type == cls) or np.any(hyp.type == cls)):
                 notes.append(f"{cls}: neither ground truth nor tracks, skipped")
                 continue
             metrics["tracking"][cls] = {
                 mode: clear_mot(gt, hyp, mode=mode, iou_threshold=thr, class_name=cls)
-                for mode, thr in DEFAULT_IOU.items()
+                for mode, thr in modes.items()
             }
             if has_scores:
                 per = {
                     metric: kitti_ap(gt, hyp, cls, metric=metric, sampling=ap_sampling)
-                    for metric in ("bev", "3d", "2d")
+                    for metric in ap_metrics
                 }
                 metrics["detection"][cls] = per
-                few = [k for k, v in per["bev"]["num_gt"].items() if 0 < v < 40]
+                few = [k for k, v in per[ap_metrics[0]]["num_gt"].items() if 0 < v < 40]
                 if few and ap_sampling == "devkit":
                     notes.append(
                         f"{cls}: fewer than 40 ground-truth boxes for {', '.join(few)}; the "

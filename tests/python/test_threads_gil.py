@@ -1,0 +1,106 @@
+"""``System.step`` releases the GIL: other Python threads run while the engine works.
+
+A wall-clock "two threads beat serial" check is load-dependent (this 2-core machine is shared;
+at a load of ~10 the two take the same time either way), so the release is tested directly:
+
+* a Python thread keeps counting while ``step`` runs (it stops dead during a C call that holds
+  the GIL, ``sorted`` of a big list, the control);
+* two threads stepping two systems are inside ``step`` at the same time for most of their
+  step time (with the GIL held, one thread's step would exclude the other's).
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+import time
+from collections.abc import Callable
+
+import pytest
+
+import motslam
+from motslam.frame import FrameInput
+from motslam.loaders import SequenceLoader
+from motslam.sim import generate
+
+FRAMES = 10
+
+
+@pytest.fixture(scope="module")
+def inputs(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> list[tuple[motslam.PinholeCamera, list[FrameInput]]]:
+    out = []
+    for seed in (0, 1):
+        seq = generate(
+            "static",
+            tmp_path_factory.mktemp(f"s{seed}"),
+            frames=FRAMES,
+            seed=seed,
+            width=416,
+            height=128,
+        )
+        loader = SequenceLoader(seq, frontend="oracle", seed=seed)
+        out.append((loader.camera, [loader[i] for i in range(FRAMES)]))
+    return out
+
+
+def _counts_during(calls: list[Callable[[], object]]) -> tuple[int, float]:
+    """Increments a counting thread makes while each call runs (summed), and the calls' time."""
+    stop = threading.Event()
+    count = [0]
+
+    def counter() -> None:
+        while not stop.is_set():
+            count[0] += 1
+
+    thread = threading.Thread(target=counter)
+    thread.start()
+    time.sleep(0.05)
+    inside, seconds = 0, 0.0
+    try:
+        for call in calls:
+            before, t0 = count[0], time.perf_counter()
+            call()
+            seconds += time.perf_counter() - t0
+            inside += count[0] - before
+    finally:
+        stop.set()
+        thread.join()
+    return inside, seconds
+
+
+def test_a_python_thread_runs_while_step_runs(inputs) -> None:  # type: ignore[no-untyped-def]
+    camera, frames = inputs[0]
+    system = motslam.System(motslam.Config(camera=camera, mode="motslam"))
+    steps, step_s = _counts_during([functools.partial(system.step, f) for f in frames])
+    big = [float((i * 7919) % 1000003) for i in range(2_000_000)]
+    holds, hold_s = _counts_during([lambda: sorted(big)])  # about a second, GIL held
+    step_rate, hold_rate = steps / step_s, holds / hold_s
+    assert steps > 10_000, (steps, step_s)
+    # measured: ~2e6 counts/s during step, ~1e5/s during the sort (its boundaries)
+    assert step_rate > 4 * hold_rate, (step_rate, hold_rate)
+
+
+def test_two_systems_step_at_the_same_time(inputs) -> None:  # type: ignore[no-untyped-def]
+    spans: list[list[tuple[float, float]]] = [[], []]
+    start = threading.Barrier(2)
+
+    def work(k: int) -> None:
+        camera, frames = inputs[k]
+        system = motslam.System(motslam.Config(camera=camera, mode="motslam"))
+        start.wait()
+        for f in frames:
+            t0 = time.perf_counter()
+            system.step(f)
+            spans[k].append((t0, time.perf_counter()))
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in (0, 1)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    overlap = sum(max(0.0, min(a1, b1) - max(a0, b0)) for a0, a1 in spans[0] for b0, b1 in spans[1])
+    shorter = min(sum(b - a for a, b in s) for s in spans)
+    # with the GIL held during step, the two could overlap only at the call boundaries
+    assert overlap > 0.5 * shorter, (overlap, shorter)

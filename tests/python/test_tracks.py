@@ -1,0 +1,65 @@
+"""``tracks.txt``: the tracked objects of a run in KITTI tracking form, scored by ``eval``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motslam.sim
+from motslam.data import read_tracking_labels
+from motslam.eval import evaluate_results
+from motslam.run import run_sequence
+from motslam.tracks import TrackLog, has_3d
+
+
+@dataclass
+class Obj:
+    track_id: int
+    label: int
+    score: float
+    box: tuple[float, float, float, float]
+
+
+def test_rows_round_trip_with_kitti_placeholders(tmp_path: Path) -> None:
+    log = TrackLog()
+    log.add(0, [Obj(3, 1, 0.95, (10.5, 20.25, 50.0, 80.125))])
+    log.add(1, [])
+    log.add(2, [Obj(3, 1, 0.97, (11.0, 20.0, 51.0, 81.0)), Obj(7, 2, 0.91, (1, 2, 3, 4))])
+    back = read_tracking_labels(log.write(tmp_path / "tracks.txt"))
+    assert back.frame.tolist() == [0, 2, 2]
+    assert back.track_id.tolist() == [3, 3, 7]
+    assert back.type.tolist() == ["Car", "Car", "Pedestrian"]
+    np.testing.assert_array_equal(back.bbox[0], [10.5, 20.25, 50.0, 80.125])
+    np.testing.assert_array_equal(back.score, [0.95, 0.97, 0.91])
+    assert np.all(back.dims == -1) and np.all(back.location == -1000)
+    assert not has_3d(back)
+
+
+def test_unknown_class_is_named() -> None:
+    with pytest.raises(ValueError, match="objects: unknown class id 42"):
+        TrackLog().add(0, [Obj(1, 42, 1.0, (0, 0, 1, 1))])
+
+
+@pytest.fixture(scope="module")
+def highway(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("tracks") / "seq"
+    return motslam.sim.generate("highway", root, frames=20, width=621, height=188, seed=0)
+
+
+def test_motslam_run_writes_tracks_that_match_the_ground_truth(
+    highway: Path, tmp_path: Path
+) -> None:
+    """On a synthetic highway with oracle detections, the 2D tracks of a motslam run score a
+    high 2D MOTA against label_02 (3D is skipped until objects have 3D states)."""
+    result = run_sequence(highway, tmp_path / "run", frontend="oracle", progress=False)
+    tracks = read_tracking_labels(tmp_path / "run" / "tracks.txt")
+    assert len(tracks) > 20
+    metrics = evaluate_results(tmp_path / "run", highway)
+    car = metrics["tracking"]["Car"]
+    assert set(car) == {"2d"}
+    assert any("3D metrics skipped" in note for note in metrics["notes"])
+    assert car["2d"]["mota"] > 0.5, car["2d"]
+    assert result.metrics is not None
