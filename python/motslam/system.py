@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from motslam import _core
 from motslam.frame import Detections, FrameInput
+from motslam.validation import validate_config, validate_frame
 
 Config = _core.Config
 StepResult = _core.StepResult
@@ -28,6 +29,7 @@ class System:
     """
 
     def __init__(self, config: _core.Config) -> None:
+        validate_config(config)
         self._engine = _core.System(config)
 
     @property
@@ -37,6 +39,7 @@ class System:
 
     def step(self, frame: FrameInput) -> _core.StepResult:
         """Track one frame; returns its camera pose ``T_wc`` and tracking state."""
+        validate_frame(frame, self._engine.config.camera)
         det: Detections = frame.detections
         masks = det.masks if det.masks.size else None
         return self._engine.step(

@@ -6,6 +6,7 @@ user can open the file at the right place.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Iterator
@@ -22,21 +23,35 @@ def location(path: PathLike, lineno: int) -> str:
     return f"{os.fspath(path)}:{lineno}"
 
 
+def read_text(path: PathLike) -> str:
+    """The whole file as UTF-8 text; bytes that are not UTF-8 raise ``ValueError`` naming the
+    file and the line (``UnicodeDecodeError`` names neither)."""
+    raw = Path(path).read_bytes()
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        lineno = raw.count(b"\n", 0, error.start) + 1
+        raise ValueError(
+            f"{location(path, lineno)}: not UTF-8 text (byte {raw[error.start]:#04x}: "
+            f"{error.reason})"
+        ) from None
+
+
 def iter_lines(path: PathLike, sep: str | None = None) -> Iterator[tuple[int, list[str]]]:
     """Yield ``(line number, fields)`` for each non-blank line of a text file.
 
     ``sep`` None splits on runs of whitespace; otherwise on that separator (fields stripped).
-    Line numbers start at 1 and count blank lines too.
+    Line numbers start at 1 and count blank lines too. A file that is not UTF-8 raises
+    ``ValueError`` naming the file and the line.
     """
-    with open(path, encoding="utf-8") as handle:
-        for lineno, line in enumerate(handle, start=1):
-            text = line.strip()
-            if not text:
-                continue
-            if sep is None:
-                yield lineno, text.split()
-            else:
-                yield lineno, [field.strip() for field in text.split(sep)]
+    for lineno, line in enumerate(io.StringIO(read_text(path), newline=None), start=1):
+        text = line.strip()
+        if not text:
+            continue
+        if sep is None:
+            yield lineno, text.split()
+        else:
+            yield lineno, [field.strip() for field in text.split(sep)]
 
 
 def parse_float(token: str, path: PathLike, lineno: int, what: str = "a number") -> float:
@@ -47,22 +62,28 @@ def parse_float(token: str, path: PathLike, lineno: int, what: str = "a number")
         raise ValueError(f"{location(path, lineno)}: expected {what}, got {token!r}") from None
 
 
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
+
+
 def parse_int(token: str, path: PathLike, lineno: int, what: str = "an integer") -> int:
     """``int(token)`` or a ``ValueError`` naming the file, line and field.
 
-    Integral floats written as ``"3.0"`` or ``"3.000000"`` are accepted too.
+    Integral floats written as ``"3.0"`` or ``"3.000000"`` are accepted too. The value must
+    fit an int64 (the readers store integer columns as int64).
     """
+    value: int | None = None
     try:
-        return int(token)
+        value = int(token)
     except ValueError:
-        pass
-    try:
-        value = float(token)
-    except ValueError:
-        value = math.nan
-    if math.isfinite(value) and value == int(value):
-        return int(value)
-    raise ValueError(f"{location(path, lineno)}: expected {what}, got {token!r}")
+        try:
+            number = float(token)
+        except ValueError:
+            number = math.nan
+        if math.isfinite(number) and number == int(number):
+            value = int(number)
+    if value is None or not _INT64_MIN <= value <= _INT64_MAX:
+        raise ValueError(f"{location(path, lineno)}: expected {what} (int64), got {token!r}")
+    return value
 
 
 def parse_floats(

@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image
 
+from motslam.data._png import load_image
 from motslam.data._text import PathLike
 
 
@@ -19,7 +20,7 @@ def read_image(path: PathLike) -> npt.NDArray[np.uint8]:
     grayscale. 16-bit files raise ``ValueError`` naming the file (use the depth or instance
     readers for those).
     """
-    with Image.open(path) as image:
+    with load_image(path) as image:
         mode = image.mode
         converted: Image.Image
         if mode in ("L", "RGB"):
@@ -36,7 +37,7 @@ def read_image(path: PathLike) -> npt.NDArray[np.uint8]:
 
 def image_size(path: PathLike) -> tuple[int, int]:
     """``(width, height)`` of an image file, read from its header."""
-    with Image.open(path) as image:
+    with load_image(path, header_only=True) as image:
         return int(image.size[0]), int(image.size[1])
 
 

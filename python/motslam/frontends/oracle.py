@@ -150,6 +150,8 @@ class OracleFrontend(Frontend):
                 box[3] = max(box[3], box[1] + 1.0)
             if noise.masks is not None:
                 mask = morph_mask(mask, int(tn.mask_px[i]))
+            # Mask R-CNN pastes each mask inside its own box: a noisy box crops its mask.
+            mask = _crop_to_box(mask, box)
             box3d = self._degrade_box3d(rows.boxes3d[k], tn, i)
             boxes.append(box)
             scores.append(score)
@@ -225,3 +227,13 @@ class OracleFrontend(Frontend):
             labels.append(CLASS_IDS["Car"])
             masks.append(mask)
             boxes3d.append(np.full(7, np.nan))
+
+
+def _crop_to_box(mask: npt.NDArray[np.bool_], box: FloatArray) -> npt.NDArray[np.bool_]:
+    """``mask`` without its pixels outside ``box`` (x1 y1 x2 y2, pixel edges)."""
+    h, w = mask.shape
+    u0, v0 = max(int(np.floor(box[0])), 0), max(int(np.floor(box[1])), 0)
+    u1, v1 = min(int(np.ceil(box[2])), w), min(int(np.ceil(box[3])), h)
+    out = np.zeros_like(mask)
+    out[v0:v1, u0:u1] = mask[v0:v1, u0:u1]
+    return out

@@ -1,0 +1,171 @@
+"""validate_config: every numeric setting of Config has a rule; bad settings are named."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from motslam import _core
+from motslam.validation import CONFIG_RULES, validate_config
+
+
+def _numeric_settings() -> list[str]:
+    config = _core.Config()
+    names = []
+    for name in dir(config):
+        if name.startswith("_"):
+            continue
+        value = getattr(config, name)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            names.append(name)
+    return names
+
+
+def test_every_numeric_setting_has_a_rule() -> None:
+    settings = set(_numeric_settings())
+    missing = sorted(settings - set(CONFIG_RULES))
+    assert not missing, f"add a rule to motslam.validation.CONFIG_RULES for {missing}"
+
+
+def test_defaults_and_a_small_camera_are_valid() -> None:
+    validate_config(_core.Config())
+    validate_config(
+        _core.Config(camera=_core.PinholeCamera(100.0, 100.0, 50.0, 20.0, 1, 1), mode="mono")
+    )
+    # Edge values inside the ranges.
+    validate_config(
+        _core.Config(
+            n_features=1,
+            n_levels=1,
+            ini_fast=255,
+            min_fast=255,
+            keyframe_ratio=1.0,
+            cull_found_ratio=0.0,
+            min_depth=0.0,
+            virtual_baseline=-1.0,
+            ba_iterations_refine=0,
+        )
+    )
+
+
+BAD: list[tuple[str, float]] = [
+    ("n_features", 0),
+    ("n_features", -5),
+    ("scale_factor", 1.0),
+    ("scale_factor", math.nan),
+    ("scale_factor", math.inf),
+    ("n_levels", 0),
+    ("ini_fast", 0),
+    ("ini_fast", 256),
+    ("min_fast", 0),
+    ("fps", 0.0),
+    ("fps", -10.0),
+    ("fps", math.nan),
+    ("min_depth", -0.1),
+    ("max_depth", 0.0),
+    ("max_depth", math.inf),
+    ("close_depth", 0.0),
+    ("init_min_depth_features", 0),
+    ("mono_init_min_matches", 0),
+    ("mono_init_min_points", 0),
+    ("motion_search_radius", 0.0),
+    ("motion_search_radius_mono", -1.0),
+    ("motion_min_matches", -1),
+    ("local_search_radius", math.nan),
+    ("min_pose_inliers", 0),
+    ("reference_min_matches", 0),
+    ("min_tracked_inliers", 0),
+    ("max_local_keyframes_tracking", 0),
+    ("local_map_neighbours", -1),
+    ("keyframe_ratio", 0.0),
+    ("keyframe_ratio", 1.01),
+    ("keyframe_ratio_mono", math.nan),
+    ("close_tracked_min", -1),
+    ("close_untracked_min", -1),
+    ("keyframe_min_new_points", -1),
+    ("virtual_baseline", math.nan),
+    ("covisibility_min_weight", 0),
+    ("max_local_keyframes_ba", 0),
+    ("ba_iterations_robust", -1),
+    ("ba_iterations_refine", -1),
+    ("cull_found_ratio", 1.5),
+    ("cull_found_ratio", -0.1),
+    ("cull_min_observations", -1),
+    ("keyframe_redundancy", 0.0),
+    ("keyframe_min_frames", -1),
+    ("keyframe_min_frames_mono", -2),
+    ("keyframe_urgent_ratio_mono", 1.5),
+    ("prior_check_ratio", math.nan),
+    ("depth_check_tolerance", 0.0),
+    ("depth_check_max_fraction", 1.5),
+    ("relocalization_margin", -1.0),
+    ("relocalization_keyframes", -1),
+    ("relocalization_ratio", 0.0),
+    ("relocalization_min_matches", 3),
+    ("pnp_iterations", 0),
+    ("pnp_reprojection_error", math.inf),
+    ("pnp_min_inliers", 0),
+    ("relocalization_min_inliers", 0),
+    ("relocalization_max_frames", -1),
+    ("min_detection_score", 1.1),
+    ("mask_margin_px", -1),
+    ("missed_track_frames", -1),
+]
+
+
+@pytest.mark.parametrize(("name", "value"), BAD)
+def test_bad_settings_raise_naming_them(name: str, value: float) -> None:
+    config = _core.Config()
+    if not hasattr(config, name):
+        pytest.skip(f"the installed engine has no setting {name} (an older build)")
+    setattr(config, name, value)
+    with pytest.raises(ValueError, match=rf"^Config\.{name}: expected .*, got"):
+        validate_config(config)
+
+
+def test_every_rule_rejects_something() -> None:
+    # max_fixed_keyframes_ba takes any integer (< 0 means twice the free keyframes).
+    assert {name for name, _ in BAD} == set(CONFIG_RULES) - {"max_fixed_keyframes_ba"}
+
+
+def test_cross_setting_rules() -> None:
+    with pytest.raises(ValueError, match=r"^Config\.min_fast: expected an integer <= ini_fast"):
+        validate_config(_core.Config(ini_fast=10, min_fast=11))
+    with pytest.raises(ValueError, match=r"^Config\.max_depth: expected a number > min_depth"):
+        validate_config(_core.Config(min_depth=5.0, max_depth=5.0))
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        (100.0, 100.0, math.nan, 20.0, 64, 48),
+        (100.0, math.inf, 32.0, 20.0, 64, 48),
+        (0.0, 100.0, 32.0, 20.0, 64, 48),
+        (100.0, 100.0, 32.0, 20.0, 0, 48),
+        (100.0, 100.0, 32.0, 20.0, 64, -1),
+    ],
+)
+def test_a_config_cannot_hold_a_bad_camera(args: tuple[float, ...]) -> None:
+    """validate_config's camera rule is a second line: PinholeCamera (and its unpickling)
+    already refuses these."""
+    with pytest.raises(ValueError, match="^PinholeCamera: "):
+        _core.PinholeCamera(*args)
+    camera = _core.PinholeCamera.__new__(_core.PinholeCamera)
+    with pytest.raises(ValueError, match="^PinholeCamera: "):
+        camera.__setstate__(args)
+
+
+def test_the_sort_settings_are_checked() -> None:
+    config: Any = _core.Config()
+    sort = config.sort
+    sort.iou_threshold = 1.5  # SortConfig's constructor refuses it; its attribute does not
+    config.sort = sort
+    with pytest.raises(ValueError, match=r"^Config\.sort: expected iou_threshold in \[0, 1\]"):
+        validate_config(config)
+
+
+def test_not_a_config() -> None:
+    with pytest.raises(ValueError, match="^config: expected a motslam.Config"):
+        validate_config({"n_features": 10})  # type: ignore[arg-type]

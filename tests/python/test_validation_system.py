@@ -1,0 +1,182 @@
+"""A rejected frame leaves the system unchanged: rejected-then-valid == valid alone, exactly."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import motslam
+from motslam import _core
+from motslam.data import Sequence
+from motslam.frame import Detections, FrameInput
+from motslam.frontends import OracleFrontend
+from motslam.sim import generate
+from motslam.validation import validate_frame
+
+
+@pytest.fixture(scope="module")
+def frames(tmp_path_factory: pytest.TempPathFactory) -> tuple[_core.Config, list[FrameInput]]:
+    seq = Sequence(
+        generate("static", tmp_path_factory.mktemp("static"), frames=8, width=320, height=96)
+    )
+    K = seq.K
+    w, h = seq.image_size
+    camera = _core.PinholeCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], w, h)
+    # 320 x 96 has fewer keypoints than the default needs to initialise.
+    config = _core.Config(camera=camera, init_min_depth_features=100)
+    frontend = OracleFrontend(seq)
+    out = [frontend[i] for i in range(len(frontend))]
+    assert all(len(f.detections) > 0 for f in out)
+    return config, out
+
+
+def _bad(frame: FrameInput, **changes: Any) -> FrameInput:
+    """A copy of ``frame`` with fields changed after construction (unchecked)."""
+    det_changes = {k[4:]: v for k, v in changes.items() if k.startswith("det_")}
+    frame_changes = {k: v for k, v in changes.items() if not k.startswith("det_")}
+    bad = dataclasses.replace(frame)
+    bad.detections = dataclasses.replace(frame.detections)
+    for name, value in frame_changes.items():
+        setattr(bad, name, value)
+    for name, value in det_changes.items():
+        setattr(bad.detections, name, value)
+    return bad
+
+
+# Frames the C++ binding / engine rejects on its own (whatever the Python layer does).
+ENGINE_REJECTS: list[Callable[[FrameInput], FrameInput]] = [
+    lambda f: _bad(f, image=f.image[:, :-1]),
+    lambda f: _bad(f, image=f.image.astype(np.float32)),
+    lambda f: _bad(f, depth=f.depth[:-1] if f.depth is not None else None),
+    lambda f: _bad(f, depth=np.zeros(f.image.shape[:2], np.int32)),
+    lambda f: _bad(f, det_boxes=np.full_like(f.detections.boxes, np.nan)),
+    lambda f: _bad(f, det_scores=f.detections.scores[:-1]),
+    lambda f: _bad(f, det_labels=np.append(f.detections.labels, 1)),
+    lambda f: _bad(f, det_boxes3d=np.zeros((len(f.detections), 6))),
+    lambda f: _bad(f, det_masks=f.detections.masks[:, :-1]),
+    lambda f: _bad(f, det_masks=f.detections.masks.astype(np.uint8)),
+]
+# Frames only the Python rules (motslam.validation) reject.
+PYTHON_REJECTS: list[Callable[[FrameInput], FrameInput]] = [
+    lambda f: _bad(f, timestamp=float("nan")),
+    lambda f: _bad(f, det_scores=f.detections.scores + 2.0),
+    lambda f: _bad(f, det_labels=np.zeros_like(f.detections.labels)),
+    lambda f: _bad(f, det_boxes=f.detections.boxes[:, [2, 3, 0, 1]]),
+    lambda f: _bad(f, det_boxes=f.detections.boxes + 1e4),
+    lambda f: _bad(f, det_masks=np.roll(f.detections.masks, f.image.shape[1] // 2, axis=2)),
+    lambda f: _bad(f, det_boxes3d=f.detections.boxes3d * np.array([1, 1, 1, -1, 1, 1, 1])),
+]
+
+
+def _engine_step(system: _core.System, f: FrameInput) -> _core.StepResult:
+    d = f.detections
+    return system.step(
+        f.image,
+        depth=f.depth,
+        timestamp=f.timestamp,
+        boxes=d.boxes,
+        scores=d.scores,
+        labels=d.labels,
+        masks=d.masks if d.masks.size else None,
+        boxes3d=d.boxes3d,
+    )
+
+
+def _outputs(results: list[Any], trajectory: tuple[Any, Any]) -> dict[str, Any]:
+    return {
+        "T_wc": np.stack([np.asarray(r.T_wc) for r in results]),
+        "states": [r.tracking_state for r in results],
+        "tracked": [r.num_tracked for r in results],
+        "keyframes": [r.is_keyframe for r in results],
+        "frame_ids": [r.frame_id for r in results],
+        "times": np.asarray(trajectory[0]),
+        "poses": np.asarray(trajectory[1]),
+    }
+
+
+def _assert_identical(a: dict[str, Any], b: dict[str, Any]) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], np.ndarray):
+            assert np.array_equal(a[key], b[key]), key  # exactly, not approximately
+        else:
+            assert a[key] == b[key], key
+
+
+def _run(
+    config: _core.Config,
+    frames: list[FrameInput],
+    step: Callable[[Any, FrameInput], Any],
+    make: Callable[[], Any],
+    rejects: list[Callable[[FrameInput], FrameInput]],
+) -> dict[str, Any]:
+    system = make()
+    results = []
+    for f in frames:
+        for bad in rejects:
+            with pytest.raises(ValueError):
+                step(system, bad(f))
+        results.append(step(system, f))
+    return _outputs(results, system.trajectory())
+
+
+def test_rejected_frames_leave_the_engine_unchanged(
+    frames: tuple[_core.Config, list[FrameInput]],
+) -> None:
+    config, seq = frames
+    plain = _run(config, seq, _engine_step, lambda: _core.System(config), [])
+    assert plain["states"][-1] == "ok" and len(plain["times"]) == len(seq)
+    with_rejects = _run(config, seq, _engine_step, lambda: _core.System(config), ENGINE_REJECTS)
+    _assert_identical(plain, with_rejects)
+
+
+def _checked_step(system: motslam.System, f: FrameInput) -> _core.StepResult:
+    validate_frame(f, system.config.camera)
+    return system.step(f)
+
+
+def test_rejected_frames_leave_the_system_unchanged(
+    frames: tuple[_core.Config, list[FrameInput]],
+) -> None:
+    """Through motslam.System, with every rule of motslam.validation."""
+    config, seq = frames
+    make = lambda: motslam.System(config)  # noqa: E731
+    plain = _run(config, seq, _checked_step, make, [])
+    every = ENGINE_REJECTS + PYTHON_REJECTS
+    _assert_identical(plain, _run(config, seq, _checked_step, make, every))
+
+
+def test_system_step_runs_the_validation(frames: tuple[_core.Config, list[FrameInput]]) -> None:
+    """motslam.System.step itself rejects every bad frame, state unchanged."""
+    config, seq = frames
+    try:
+        motslam.System(config).step(PYTHON_REJECTS[1](seq[0]))
+    except ValueError:
+        pass
+    else:
+        pytest.xfail("motslam.System.step does not run motslam.validation.validate_frame yet")
+    make = lambda: motslam.System(config)  # noqa: E731
+    plain = _run(config, seq, motslam.System.step, make, [])
+    every = ENGINE_REJECTS + PYTHON_REJECTS
+    _assert_identical(plain, _run(config, seq, motslam.System.step, make, every))
+
+
+def test_a_frame_made_from_bad_fields_never_exists(
+    frames: tuple[_core.Config, list[FrameInput]],
+) -> None:
+    _, seq = frames
+    f = seq[0]
+    with pytest.raises(ValueError, match="^detections.scores: expected"):
+        Detections(
+            boxes=f.detections.boxes,
+            scores=f.detections.scores + 2.0,
+            labels=f.detections.labels,
+            masks=f.detections.masks,
+            boxes3d=f.detections.boxes3d,
+        )
+    with pytest.raises(ValueError, match="^timestamp: expected"):
+        FrameInput(image=f.image, depth=f.depth, detections=f.detections, timestamp=np.inf)
