@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 extras=""
-if [[ "${1:-}" == "--dev" ]]; then extras="[neural,test]"; fi
+if [[ "${1:-}" == "--dev" ]]; then extras="[neural,viz,test]"; fi
 
 apt_packages=(
   g++ pkg-config python3-venv python3-dev
