@@ -104,6 +104,14 @@ def test_objects_in_world_use_the_frame_pose() -> None:
     assert objects_in_world(labels, {4: T}) == {}
 
 
+def test_tracks_without_3d_boxes_are_not_placed() -> None:
+    """tracks.txt rows with KITTI's "not given" 3D fields (dims -1, location -1000) have no
+    place on the map."""
+    placeholder = np.array([[-1000.0, -1000.0, -1000.0, -1.0, -1.0, -1.0, -10.0]])
+    labels = _labels(placeholder, np.array([[10.0, 20.0, 50.0, 80.0]]), [3], frame=5)
+    assert objects_in_world(labels, {5: np.eye(4)}) == {}
+
+
 def _trajectories() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(0)
     n = 40
