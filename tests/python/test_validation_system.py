@@ -153,12 +153,8 @@ def test_rejected_frames_leave_the_system_unchanged(
 def test_system_step_runs_the_validation(frames: tuple[_core.Config, list[FrameInput]]) -> None:
     """motslam.System.step itself rejects every bad frame, state unchanged."""
     config, seq = frames
-    try:
+    with pytest.raises(ValueError):
         motslam.System(config).step(PYTHON_REJECTS[1](seq[0]))
-    except ValueError:
-        pass
-    else:
-        pytest.xfail("motslam.System.step does not run motslam.validation.validate_frame yet")
     make = lambda: motslam.System(config)  # noqa: E731
     plain = _run(config, seq, motslam.System.step, make, [])
     every = ENGINE_REJECTS + PYTHON_REJECTS
