@@ -80,4 +80,4 @@ class TrackLog:
 
 def has_3d(labels: TrackingLabels) -> bool:
     """Whether any row gives a 3D box (positive dimensions)."""
-    return bool(len(labels) > 0 and np.any(np.all(labels.dims > 0, axis=1)))
+    return bool(np.any(labels.has_box3d))

@@ -63,3 +63,14 @@ def test_motslam_run_writes_tracks_that_match_the_ground_truth(
     assert any("3D metrics skipped" in note for note in metrics["notes"])
     assert car["2d"]["mota"] > 0.5, car["2d"]
     assert result.metrics is not None
+
+
+def test_rows_with_a_3d_box_are_recognised() -> None:
+    rows = TrackLog()
+    rows.add(0, [Obj(1, 1, 0.9, (0, 0, 10, 10)), Obj(2, 1, 0.9, (0, 0, 10, 10))])
+    labels = rows.labels()
+    labels.dims[1] = [1.5, 1.6, 4.0]
+    labels.location[1] = [1.0, 1.5, 10.0]
+    labels.ry[1] = 0.1
+    assert labels.has_box3d.tolist() == [False, True]
+    assert has_3d(labels)

@@ -203,6 +203,12 @@ class TrackingLabels:
         """(N, 7) ``[x, y, z, h, w, l, ry]`` (the :class:`motslam.Detections` layout)."""
         return np.concatenate([self.location, self.dims, self.ry[:, None]], axis=1)
 
+    @property
+    def has_box3d(self) -> npt.NDArray[np.bool_]:
+        """(N,) rows that give a 3D box: finite, positive dimensions (KITTI writes "no 3D box"
+        as dimensions -1, e.g. 2D-only tracks)."""
+        return np.all(np.isfinite(self.boxes3d), axis=1) & np.all(self.dims > 0, axis=1)
+
     @staticmethod
     def concatenate(parts: SequenceABC[TrackingLabels]) -> TrackingLabels:
         """Rows of all parts in order; ``extra`` keeps the keys every part has."""

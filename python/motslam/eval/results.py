@@ -130,7 +130,7 @@ def evaluate_results(
         if not has_scores:
             notes.append(f"detection AP skipped: {tracks_path} has no score on some row")
         # Tracks without 3D states (KITTI's -1 dimensions) are scored in 2D only.
-        with_3d = bool(len(hyp) > 0 and np.any(np.all(hyp.dims > 0, axis=1)))
+        with_3d = bool(np.any(hyp.has_box3d))
         if not with_3d:
             notes.append(f"3D metrics skipped: {tracks_path} has no 3D boxes")
         modes = {m: t for m, t in DEFAULT_IOU.items() if with_3d or m == "2d"}

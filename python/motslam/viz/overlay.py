@@ -122,9 +122,9 @@ def draw_overlay(
                 _draw_box3d(draw, edges3d[k], DETECTION_COLOUR, 1)  # type: ignore[arg-type]
     if tracks is not None and len(tracks):
         edges3d = projected_box_edges(tracks.boxes3d, camera)
+        for row in np.flatnonzero(~tracks.has_box3d):
+            edges3d[int(row)] = None
         for k in range(len(tracks)):
-            if not np.all(tracks.dims[k] > 0):  # KITTI's -1 dimensions: no 3D box
-                edges3d[k] = None
             tid = int(tracks.track_id[k])
             col = id_colour(tid)
             box = [float(v) for v in tracks.bbox[k]]

@@ -35,9 +35,7 @@ def objects_in_world(
     out: dict[int, list[tuple[int, FloatArray]]] = {}
     if len(labels) == 0:
         return out
-    # KITTI writes "no 3D box" as dimensions -1 (tracks.txt before objects have 3D states)
-    has_box = np.all(np.isfinite(labels.boxes3d), axis=1) & np.all(labels.dims > 0, axis=1)
-    keep = np.isin(labels.type, _TRACKED) & has_box
+    keep = np.isin(labels.type, _TRACKED) & labels.has_box3d
     rows = labels.select(keep)
     if len(rows) == 0:
         return out
