@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
+from net_outputs import Det3, Inst
 
 from motslam._core import PinholeCamera
 from motslam.frontends.merge import MergeConfig, match_by_iou, merge_detections, projected_boxes
@@ -19,21 +18,6 @@ CUBE_2D = np.array([160 - 100 / 9, 48 - 100 / 9, 160 + 100 / 9, 48 + 100 / 9])
 # the same cube 2 m to the right: x in [1, 3] -> u in [160 + 100/11, 160 + 300/9]
 RIGHT = np.array([2.0, 1.0, 10.0, 2.0, 2.0, 2.0, 0.0])
 RIGHT_2D = np.array([160 + 100 / 11, 48 - 100 / 9, 160 + 300 / 9, 48 + 100 / 9])
-
-
-@dataclass
-class Inst:
-    boxes: np.ndarray
-    scores: np.ndarray
-    labels: np.ndarray
-    masks: np.ndarray
-
-
-@dataclass
-class Det3:
-    boxes3d: np.ndarray
-    scores: np.ndarray
-    labels: np.ndarray
 
 
 def _masks(boxes: np.ndarray) -> np.ndarray:

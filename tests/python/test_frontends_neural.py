@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +13,8 @@ try:  # torchvision's ops library segfaults when first loaded after an EGL conte
     import torchvision  # noqa: F401  (motslam.sim renders through EGL below)
 except ImportError:
     pass
+
+from net_outputs import Det3, Inst
 
 import motslam.sim
 from motslam._core import project_box3d
@@ -46,21 +47,6 @@ def sequence(tmp_path_factory: pytest.TempPathFactory) -> Sequence:
         "urban", tmp_path_factory.mktemp("neural") / "seq", frames=2, width=320, height=96
     )
     return Sequence(root)
-
-
-@dataclass
-class Inst:
-    boxes: np.ndarray
-    scores: np.ndarray
-    labels: np.ndarray
-    masks: np.ndarray
-
-
-@dataclass
-class Det3:
-    boxes3d: np.ndarray
-    scores: np.ndarray
-    labels: np.ndarray
 
 
 class FakeMaskRCNN:
