@@ -16,6 +16,8 @@ from motslam._core import PinholeCamera
 from motslam.data import (
     Calib,
     TrackingLabels,
+    image_size,
+    read_image,
     write_calib,
     write_kitti_poses,
     write_times,
@@ -152,6 +154,23 @@ class Loader(ABC):
             keep = (labels.frame >= start) & (labels.frame < end)
             write_tracking_labels(out / "label_02.txt", labels.select(keep))
         return out
+
+
+class ImageFileLoader(Loader):
+    """A loader whose frames are image files on disk, ``self._files`` in frame order (KITTI
+    raw and tracking drives, plain folders of images)."""
+
+    _files: list[Path]
+
+    def __len__(self) -> int:
+        return len(self._files)
+
+    def image(self, i: int) -> npt.NDArray[np.uint8]:
+        return read_image(self._files[self._index(i)])
+
+    def _image_size(self) -> tuple[int, int]:
+        """``(width, height)`` of the first frame."""
+        return image_size(self._files[0])
 
 
 def camera_from_K(K: npt.ArrayLike, width: int, height: int) -> PinholeCamera:

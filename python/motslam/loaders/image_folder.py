@@ -11,8 +11,8 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam._core import PinholeCamera
-from motslam.data import image_size, read_image, read_kitti_poses, read_times
-from motslam.loaders.base import DEFAULT_FRAME_PERIOD, Loader, image_files
+from motslam.data import read_kitti_poses, read_times
+from motslam.loaders.base import DEFAULT_FRAME_PERIOD, ImageFileLoader, image_files
 
 
 def parse_intrinsics(text: str) -> tuple[float, float, float, float]:
@@ -29,7 +29,7 @@ def parse_intrinsics(text: str) -> tuple[float, float, float, float]:
     return (values[0], values[1], values[2], values[3])
 
 
-class ImageFolderLoader(Loader):
+class ImageFolderLoader(ImageFileLoader):
     """The images of one folder in name order, seen by a pinhole camera of given intrinsics.
 
     Args:
@@ -64,20 +64,14 @@ class ImageFolderLoader(Loader):
         self._times_path = None if times is None else Path(times)
         self._poses_path = None if poses is None else Path(poses)
 
-    def __len__(self) -> int:
-        return len(self._files)
-
     @property
     def files(self) -> list[Path]:
         """The image files, in frame order."""
         return list(self._files)
 
-    def image(self, i: int) -> npt.NDArray[np.uint8]:
-        return read_image(self._files[self._index(i)])
-
     @functools.cached_property
     def camera(self) -> PinholeCamera:  # type: ignore[override]
-        width, height = image_size(self._files[0])
+        width, height = self._image_size()
         fx, fy, cx, cy = self.intrinsics
         return PinholeCamera(fx, fy, cx, cy, width, height)
 

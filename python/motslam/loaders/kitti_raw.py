@@ -25,9 +25,9 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam._core import PinholeCamera
-from motslam.data import Calib, image_size, oxts_to_camera_poses, read_calib, read_image, read_oxts
+from motslam.data import Calib, oxts_to_camera_poses, read_calib, read_oxts
 from motslam.data._text import iter_lines, location, parse_floats
-from motslam.loaders.base import DEFAULT_FRAME_PERIOD, Loader, camera_from_K, image_files
+from motslam.loaders.base import DEFAULT_FRAME_PERIOD, ImageFileLoader, camera_from_K, image_files
 
 CALIB_FILES = ("calib_cam_to_cam.txt", "calib_velo_to_cam.txt", "calib_imu_to_velo.txt")
 
@@ -86,7 +86,7 @@ def read_raw_timestamps(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]
     return ns.astype(np.float64) * 1e-9
 
 
-class KittiRawLoader(Loader):
+class KittiRawLoader(ImageFileLoader):
     """One KITTI raw drive, camera 2 (left colour), with oxts ground-truth poses.
 
     Args:
@@ -115,21 +115,15 @@ class KittiRawLoader(Loader):
                 "not found (looked in the drive folder and its parent)"
             )
 
-    def __len__(self) -> int:
-        return len(self._files)
-
     @functools.cached_property
     def calib(self) -> Calib:
         """The drive's calibration (``P0..P3``, ``R0_rect``, ``Tr_velo_to_cam``,
         ``Tr_imu_to_velo``)."""
         return read_raw_calib(self.calib_dir)
 
-    def image(self, i: int) -> npt.NDArray[np.uint8]:
-        return read_image(self._files[self._index(i)])
-
     @functools.cached_property
     def camera(self) -> PinholeCamera:  # type: ignore[override]
-        width, height = image_size(self._files[0])
+        width, height = self._image_size()
         return camera_from_K(self.calib.K, width, height)
 
     @functools.cached_property

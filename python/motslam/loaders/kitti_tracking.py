@@ -27,15 +27,13 @@ from motslam._core import PinholeCamera
 from motslam.data import (
     Calib,
     TrackingLabels,
-    image_size,
     labels_in_camera,
     oxts_to_camera_poses,
     read_calib,
-    read_image,
     read_oxts,
     read_tracking_labels,
 )
-from motslam.loaders.base import DEFAULT_FRAME_PERIOD, Loader, camera_from_K, image_files
+from motslam.loaders.base import DEFAULT_FRAME_PERIOD, ImageFileLoader, camera_from_K, image_files
 
 
 def split_folder(root: str | os.PathLike[str], split: str = "training") -> Path:
@@ -51,7 +49,7 @@ def split_folder(root: str | os.PathLike[str], split: str = "training") -> Path:
     )
 
 
-class KittiTrackingLoader(Loader):
+class KittiTrackingLoader(ImageFileLoader):
     """One sequence of a KITTI tracking split, camera 2, with labels and oxts ground truth.
 
     Args:
@@ -78,20 +76,14 @@ class KittiTrackingLoader(Loader):
         if not self._calib_path.is_file():
             raise ValueError(f"{os.fspath(self._calib_path)}: calibration not found")
 
-    def __len__(self) -> int:
-        return len(self._files)
-
     @functools.cached_property
     def calib(self) -> Calib:
         """``calib/<seq>.txt``."""
         return read_calib(self._calib_path)
 
-    def image(self, i: int) -> npt.NDArray[np.uint8]:
-        return read_image(self._files[self._index(i)])
-
     @functools.cached_property
     def camera(self) -> PinholeCamera:  # type: ignore[override]
-        width, height = image_size(self._files[0])
+        width, height = self._image_size()
         return camera_from_K(self.calib.K, width, height)
 
     @functools.cached_property
