@@ -136,11 +136,45 @@ struct Config {
   /// Instance masks are dilated by this many pixels when labelling keypoints (boxes, when the
   /// frame has no masks, are grown by it). Labelled keypoints (a confirmed track's id, or
   /// kUnconfirmedLabel on a detected object without one) stay out of pose optimisation, depth
-  /// lifting and background triangulation.
-  int mask_margin_px = 2;
+  /// lifting and background triangulation. 10 px: keypoints on a mask's border (ORB corners
+  /// sit on silhouettes) otherwise leak into the background; on `dense` (oracle masks, 60
+  /// frames) the APE went from about 24 % of path at 2 px to 0.7-1.1 %.
+  int mask_margin_px = 10;
   /// A confirmed track (matched at least twice) missed for at most this many frames labels
   /// the keypoints in its predicted box (0: only this frame's detections label keypoints).
-  int missed_track_frames = 0;
+  /// 4: detectors miss a car for a few frames, and its points then enter the background map.
+  int missed_track_frames = 4;
+
+  // --- object states, foreground points and the object local BA (kMotslam only) ---
+  /// Estimate each confirmed track's 3D state (pose, size, velocity, foreground points). Off:
+  /// 2D tracks only (the MOT stage alone).
+  bool object_states = true;
+  /// A foreground keypoint is lifted only where the depth map is smooth: the depths in the
+  /// (2r+1)^2 window around it (r = object_depth_edge_radius_px) stay within this fraction of
+  /// the keypoint's depth (edges of a car mix in the street behind it).
+  double object_depth_edge_ratio = 0.1;
+  int object_depth_edge_radius_px = 2;
+  /// Lifted points must fall inside the object's 3D box grown by this margin (m) on each side.
+  double object_box_margin = 0.3;
+  /// Radius (px, times the keypoint's scale) of the projection search of object points.
+  double object_search_radius_px = 7.0;
+  /// Matched foreground points needed for a point-based pose of the object in a frame.
+  int object_min_points_pose = 8;
+  /// Exponential smoothing of the object velocity: v = a * measured + (1 - a) * v.
+  double object_velocity_smoothing = 0.5;
+  /// Object local bundle adjustment on each keyframe (the paper's e_bg + e_fg).
+  bool object_ba = true;
+  /// Newest keyframes per object in the foreground set F' of the object local BA.
+  int object_ba_max_keyframes = 5;
+  /// Ablation options, off by default to follow the paper: a weak prior tying each keyframe
+  /// object pose to its 3D detection, and a smoothness (constant-velocity) prior on consecutive
+  /// keyframe object poses. Sigmas in metres and radians.
+  bool object_ba_detection_prior = false;
+  double object_prior_sigma_translation = 1.0;
+  double object_prior_sigma_rotation = 0.2;
+  bool object_ba_smoothness_prior = false;
+  double object_smoothness_sigma_translation = 0.2;
+  double object_smoothness_sigma_rotation = 0.05;
 
   // --- local mapping ---
   /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors). Off
