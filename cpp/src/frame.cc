@@ -44,6 +44,7 @@ Frame::Frame(long id, double timestamp, const cv::Mat& image, const cv::Mat& dep
     }
   }
   labels_.assign(n, 0);
+  static_object_.assign(n, false);
   map_points_.assign(n, nullptr);
   outlier_.assign(n, false);
 }

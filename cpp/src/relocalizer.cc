@@ -23,7 +23,7 @@ int optimize_frame_pose(const PoseOptimizer& optimizer, Frame& frame) {
   std::vector<int> index;
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (!usable(mp) || frame.label(i) != 0) continue;
+    if (!usable(mp) || !frame.is_background(i)) continue;
     corr.push_back({frame.uv(i), mp->p_w(), frame.inv_sigma2(i)});
     index.push_back(i);
   }
@@ -40,7 +40,7 @@ DepthAgreement depth_agreement(const Frame& frame, double tolerance) {
   DepthAgreement a;
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (!usable(mp) || frame.label(i) != 0) continue;
+    if (!usable(mp) || !frame.is_background(i)) continue;
     ++a.inliers;
     if (!frame.has_depth(i)) continue;
     ++a.with_depth;
@@ -95,7 +95,7 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
   std::vector<int> background;
   std::vector<cv::KeyPoint> kps;
   for (int i = 0; i < frame.size(); ++i) {
-    if (frame.label(i) == 0) {
+    if (frame.is_background(i)) {
       background.push_back(i);
       kps.push_back(frame.keypoints()[i]);
     }
@@ -191,7 +191,7 @@ int Relocalizer::search_keyframe_points(Frame& frame, const KeyFrame& kf, double
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
     if (usable(mp)) present.insert(mp->id());
-    if (usable(mp) || frame.label(i) != 0) taken[i] = 1;
+    if (usable(mp) || !frame.is_background(i)) taken[i] = 1;
   }
   const Eigen::Vector3d centre = frame.centre();
   const double scale = config_.orb.scale_factor;

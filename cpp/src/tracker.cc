@@ -255,7 +255,7 @@ bool Tracker::initialize_monocular(Frame& frame, const SE3& anchor, TrackResult&
   for (size_t k = 0; k < matches.size(); ++k) {
     if (!tv.triangulated[k]) continue;
     const DescriptorMatch& m = matches[k];
-    if (ref.label(m.query) != 0 || frame.label(m.train) != 0) continue;
+    if (!ref.is_background(m.query) || !frame.is_background(m.train)) continue;
     auto mp = map_.add_point(tv.points_w[k], *kf0, m.query);
     map_.add_observation(mp, *kf1, m.train);
     map_.update_point(*mp);
@@ -329,7 +329,7 @@ bool Tracker::initialize_monocular(Frame& frame, const SE3& anchor, TrackResult&
 void Tracker::add_depth_points(KeyFrame& kf, Frame& frame, int min_points, bool all) {
   std::vector<std::pair<float, int>> order;
   for (int i = 0; i < frame.size(); ++i) {
-    if (frame.has_depth(i) && frame.label(i) == 0) order.emplace_back(frame.depth(i), i);
+    if (frame.has_depth(i) && frame.is_background(i)) order.emplace_back(frame.depth(i), i);
   }
   std::sort(order.begin(), order.end());
   int n = 0;
@@ -396,7 +396,7 @@ int Tracker::search_last_frame(Frame& frame, double radius) {
   params.octaves_below = 1;
   params.octaves_above = 1;
   std::vector<std::uint8_t> taken(frame.size(), 0);
-  for (int i = 0; i < frame.size(); ++i) taken[i] = frame.label(i) != 0 ? 1 : 0;
+  for (int i = 0; i < frame.size(); ++i) taken[i] = !frame.is_background(i) ? 1 : 0;
   auto matches =
       match_by_projection(queries, query_desc, frame.grid(), frame.descriptors(), params, &taken);
   matches = filter_by_rotation(matches, query_kps, frame.keypoints());
@@ -456,7 +456,7 @@ bool Tracker::track_reference_keyframe(Frame& frame) {
   frame.clear_map_points();
   int n = 0;
   for (const auto& m : matches) {
-    if (frame.label(m.train) != 0) continue;
+    if (!frame.is_background(m.train)) continue;
     frame.set_map_point(m.train, ref.map_point(rows[m.query]));
     ++n;
   }
@@ -514,7 +514,7 @@ int Tracker::search_local_points(Frame& frame) {
   visible_points_.clear();
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (frame.label(i) != 0) taken[i] = 1;
+    if (!frame.is_background(i)) taken[i] = 1;
     if (!usable(mp)) continue;
     taken[i] = 1;
     visible_points_.push_back(mp);
@@ -565,7 +565,7 @@ bool Tracker::track_local_map(Frame& frame) {
   inliers_ = 0;
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (usable(mp) && mp->num_observations() > 0 && frame.label(i) == 0) ++inliers_;
+    if (usable(mp) && mp->num_observations() > 0 && frame.is_background(i)) ++inliers_;
   }
   // Shortly after a relocalisation ORB-SLAM asks for more (50 inliers).
   const long max_frames = std::max(1L, std::lround(config_.fps));
@@ -596,7 +596,8 @@ bool Tracker::need_keyframe(const Frame& frame) const {
   int tracked_close = 0, untracked_close = 0;
   if (uses_depth()) {
     for (int i = 0; i < frame.size(); ++i) {
-      if (!frame.has_depth(i) || frame.depth(i) >= config_.close_depth || frame.label(i) != 0) {
+      if (!frame.has_depth(i) || frame.depth(i) >= config_.close_depth ||
+          !frame.is_background(i)) {
         continue;
       }
       if (usable(frame.map_point(i))) {

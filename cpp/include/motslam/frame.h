@@ -46,6 +46,11 @@ class Frame {
   /// Object label of keypoint i: 0 background, otherwise the object's track id.
   int label(int i) const { return labels_[i]; }
   void set_label(int i, int label) { labels_[i] = label; }
+  /// Keypoint i lies on an object found to be static: it keeps its object label (the object's
+  /// own tracking uses it) and also serves the camera tracking and the background map.
+  void set_static_object(int i, bool on_static) { static_object_[i] = on_static; }
+  /// Usable by the camera tracking and the background map: label 0, or on a static object.
+  bool is_background(int i) const { return labels_[i] == 0 || static_object_[i]; }
 
   /// Map point associated with keypoint i (null when none) and its outlier flag.
   const std::shared_ptr<MapPoint>& map_point(int i) const { return map_points_[i]; }
@@ -81,6 +86,7 @@ class Frame {
   std::shared_ptr<const KeypointGrid> grid_;  // shared: keyframes copy frames cheaply
   std::vector<float> depth_;
   std::vector<int> labels_;
+  std::vector<bool> static_object_;
   std::vector<std::shared_ptr<MapPoint>> map_points_;
   std::vector<bool> outlier_;
   SE3 T_cw_;
