@@ -41,6 +41,21 @@ py::array_t<double> act_rows(const G& g, py::handle points) {
   return out;
 }
 
+// The pickled state is the 1-tuple (matrix,); anything else is a ValueError naming that form.
+template <class G>
+G from_state(const py::object& state, const std::string& name) {
+  const std::string form = std::string("a 1-tuple (T,) with T a ") + matrix_shape<G>() +
+                           " float array of a valid " + name;
+  if (!py::isinstance<py::tuple>(state) || py::len(state) != 1) {
+    throw py::value_error(name + ".__setstate__: state must be " + form + ", got " +
+                          py::repr(state).cast<std::string>());
+  }
+  const std::string arg = name + ".__setstate__: state[0]";
+  const auto T = require_fixed<typename G::MatrixType>(state.cast<py::tuple>()[0], arg.c_str(),
+                                                       matrix_shape<G>());
+  return G::from_matrix(T);
+}
+
 template <class G>
 void bind_common(py::class_<G>& c, const char* name, const char* tangent_doc) {
   c.def(py::init<>(), "The identity.")
@@ -76,8 +91,8 @@ void bind_common(py::class_<G>& c, const char* name, const char* tangent_doc) {
       .def("__copy__", [](const G& g) { return G(g); })
       .def("__deepcopy__", [](const G& g, py::dict) { return G(g); }, py::arg("memo"))
       .def(py::pickle([](const G& g) { return py::make_tuple(g.matrix()); },
-                      [](const py::tuple& s) {
-                        return G::from_matrix(s[0].cast<typename G::MatrixType>());
+                      [name = std::string(name)](const py::object& state) {
+                        return from_state<G>(state, name);
                       }))
       .def("__repr__", [name = std::string(name)](const G& g) {
         std::ostringstream os;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "lie_checks.h"
+
 namespace motslam {
 
 namespace {
@@ -36,10 +38,19 @@ Eigen::Matrix3d SE3::so3_left_jacobian_inverse(const Eigen::Vector3d& omega) {
   return Eigen::Matrix3d::Identity() - 0.5 * K + c * K * K;
 }
 
+SE3::SE3(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double tol)
+    : R_(SO3::from_matrix(R, tol)), t_(t) {
+  lie_checks::require_finite(t, "SE3", "t", "(3,) vector");
+}
+
 SE3 SE3::exp(const Tangent& xi) {
+  lie_checks::require_finite(xi, "SE3.exp", "xi", "(6,) vector");
   const Eigen::Vector3d v = xi.head<3>();
   const Eigen::Vector3d omega = xi.tail<3>();
-  return SE3(SO3::exp(omega), so3_left_jacobian(omega) * v);
+  const Eigen::Vector3d t = so3_left_jacobian(omega) * v;
+  lie_checks::require_finite(t, "SE3.exp", "xi",
+                             "(6,) vector whose translation does not overflow");
+  return SE3(SO3::exp(omega), t);
 }
 
 SE3::Tangent SE3::log() const {
@@ -51,6 +62,7 @@ SE3::Tangent SE3::log() const {
 }
 
 SE3 SE3::from_matrix(const Eigen::Matrix4d& T, double tol) {
+  lie_checks::require_tol("SE3.from_matrix", tol);
   if (!T.allFinite()) throw std::invalid_argument("SE3.from_matrix: T has non-finite entries");
   const double row = (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
   if (row > tol) throw std::invalid_argument("SE3.from_matrix: last row must be [0, 0, 0, 1]");
@@ -58,6 +70,7 @@ SE3 SE3::from_matrix(const Eigen::Matrix4d& T, double tol) {
 }
 
 SE3 SE3::interpolate(const SE3& a, const SE3& b, double s) {
+  lie_checks::require_interpolation_s("SE3.interpolate", s);
   return a * SE3::exp(s * (a.inverse() * b).log());
 }
 

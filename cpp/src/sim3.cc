@@ -2,14 +2,19 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <Eigen/LU>
+
+#include "lie_checks.h"
 
 namespace motslam {
 
 Sim3::Sim3(const SO3& R, const Eigen::Vector3d& t, double scale) : R_(R), t_(t), scale_(scale) {
+  lie_checks::require_finite(t, "Sim3", "t", "(3,) vector");
   if (!(scale > 0.0) || !std::isfinite(scale)) {
-    throw std::invalid_argument("Sim3: scale must be finite and > 0");
+    throw std::invalid_argument("Sim3: scale must be finite and > 0, got " +
+                                std::to_string(scale));
   }
 }
 
@@ -64,10 +69,20 @@ Eigen::Matrix3d Sim3::calc_w(const Eigen::Vector3d& omega, double sigma) {
 }
 
 Sim3 Sim3::exp(const Tangent& xi) {
+  lie_checks::require_finite(xi, "Sim3.exp", "xi", "(7,) vector");
   const Eigen::Vector3d v = xi.head<3>();
   const Eigen::Vector3d omega = xi.segment<3>(3);
   const double sigma = xi(6);
-  return Sim3(SO3::exp(omega), calc_w(omega, sigma) * v, std::exp(sigma));
+  const double scale = std::exp(sigma);
+  if (!(scale > 0.0) || !std::isfinite(scale)) {
+    throw std::invalid_argument(
+        "Sim3.exp: xi[6] = log(scale) must lie in about [-700, 700], got " +
+        std::to_string(sigma));
+  }
+  const Eigen::Vector3d t = calc_w(omega, sigma) * v;
+  lie_checks::require_finite(t, "Sim3.exp", "xi",
+                             "(7,) vector whose translation does not overflow");
+  return Sim3(SO3::exp(omega), t, scale, Trusted{});
 }
 
 Sim3::Tangent Sim3::log() const {
@@ -83,6 +98,7 @@ Sim3::Tangent Sim3::log() const {
 }
 
 Sim3 Sim3::from_matrix(const Eigen::Matrix4d& T, double tol) {
+  lie_checks::require_tol("Sim3.from_matrix", tol);
   if (!T.allFinite()) throw std::invalid_argument("Sim3.from_matrix: T has non-finite entries");
   const double row = (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
   if (row > tol) throw std::invalid_argument("Sim3.from_matrix: last row must be [0, 0, 0, 1]");
@@ -96,17 +112,18 @@ Sim3 Sim3::from_matrix(const Eigen::Matrix4d& T, double tol) {
 }
 
 Sim3 Sim3::interpolate(const Sim3& a, const Sim3& b, double s) {
+  lie_checks::require_interpolation_s("Sim3.interpolate", s);
   return a * Sim3::exp(s * (a.inverse() * b).log());
 }
 
 Sim3 Sim3::inverse() const {
   const SO3 Rinv = R_.inverse();
   const double sinv = 1.0 / scale_;
-  return Sim3(Rinv, -sinv * (Rinv * t_), sinv);
+  return Sim3(Rinv, -sinv * (Rinv * t_), sinv, Trusted{});
 }
 
 Sim3 Sim3::operator*(const Sim3& o) const {
-  return Sim3(R_ * o.R_, scale_ * (R_ * o.t_) + t_, scale_ * o.scale_);
+  return Sim3(R_ * o.R_, scale_ * (R_ * o.t_) + t_, scale_ * o.scale_, Trusted{});
 }
 
 Sim3::MatrixType Sim3::matrix() const {

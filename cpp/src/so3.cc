@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "lie_checks.h"
+
 namespace motslam {
 
 namespace {
@@ -14,14 +16,18 @@ constexpr double kSmallAngle = 1e-4;
 
 SO3::SO3(const Eigen::Quaterniond& q) : q_(q) {
   const double n = q.norm();
-  if (!(n > 0.0) || !std::isfinite(n)) {
-    throw std::invalid_argument("SO3: quaternion must be finite and non-zero");
+  if (!q.coeffs().allFinite() || !(n > 0.0) || !std::isfinite(n)) {
+    throw std::invalid_argument("SO3: q must be a finite, non-zero quaternion");
   }
   q_.coeffs() /= n;
 }
 
 SO3 SO3::exp(const Tangent& omega) {
+  lie_checks::require_finite(omega, "SO3.exp", "omega", "(3,) vector");
   const double theta2 = omega.squaredNorm();
+  if (!std::isfinite(theta2)) {
+    throw std::invalid_argument("SO3.exp: omega must have |omega| < 1e150, got an overflow");
+  }
   const double theta = std::sqrt(theta2);
   // sin(theta/2)/theta, with its Taylor series near 0.
   const double k = theta < kSmallAngle ? 0.5 - theta2 / 48.0 : std::sin(0.5 * theta) / theta;
@@ -46,6 +52,7 @@ SO3::Tangent SO3::log() const {
 }
 
 SO3 SO3::from_matrix(const Eigen::Matrix3d& R, double tol) {
+  lie_checks::require_tol("SO3.from_matrix", tol);
   if (!R.allFinite()) throw std::invalid_argument("SO3.from_matrix: R has non-finite entries");
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   const double det = R.determinant();
@@ -57,6 +64,7 @@ SO3 SO3::from_matrix(const Eigen::Matrix3d& R, double tol) {
 }
 
 SO3 SO3::interpolate(const SO3& a, const SO3& b, double s) {
+  lie_checks::require_interpolation_s("SO3.interpolate", s);
   return a * SO3::exp(s * (a.inverse() * b).log());
 }
 

@@ -25,12 +25,14 @@ class System:
         config: the settings; ``Config(camera=PinholeCamera(fx, fy, cx, cy, w, h))`` at least.
 
     ``step`` raises ``ValueError`` naming the field of a bad frame and leaves the system as it
-    was; tracking loss is reported in ``StepResult.tracking_state``, not raised.
+    was; tracking loss is reported in ``StepResult.tracking_state``, not raised. Timestamps
+    must increase strictly from one accepted frame to the next.
     """
 
     def __init__(self, config: _core.Config) -> None:
         validate_config(config)
         self._engine = _core.System(config)
+        self._last_timestamp: float | None = None
 
     @property
     def config(self) -> _core.Config:
@@ -38,20 +40,32 @@ class System:
         return self._engine.config
 
     def step(self, frame: FrameInput) -> _core.StepResult:
-        """Track one frame; returns its camera pose ``T_wc`` and tracking state."""
+        """Track one frame; returns its camera pose ``T_wc`` and tracking state.
+
+        Raises ``ValueError`` for a bad field, and for a timestamp not greater than the
+        previous accepted frame's; a rejected frame leaves the system unchanged.
+        """
         validate_frame(frame, self._engine.config.camera)
+        timestamp = float(frame.timestamp)  # validate_frame: a finite real number
+        if self._last_timestamp is not None and not timestamp > self._last_timestamp:
+            raise ValueError(
+                "timestamp: expected a value greater than the previous frame's "
+                f"{self._last_timestamp!r}, got {timestamp!r}"
+            )
         det: Detections = frame.detections
         masks = det.masks if det.masks.size else None
-        return self._engine.step(
+        out = self._engine.step(
             frame.image,
             depth=frame.depth,
-            timestamp=frame.timestamp,
+            timestamp=timestamp,
             boxes=det.boxes,
             scores=det.scores,
             labels=det.labels,
             masks=masks,
             boxes3d=det.boxes3d,
         )
+        self._last_timestamp = timestamp
+        return out
 
     def trajectory(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """``(timestamps (N,), T_wc (N, 4, 4))`` of every tracked frame, refined by the BA."""

@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -256,6 +258,68 @@ TEST(Sim3, ScaleAndConstructorChecks) {
   EXPECT_NEAR(g.log()(6), std::log(2.5), 1e-15);
   EXPECT_THROW(Sim3(SO3(), Eigen::Vector3d::Zero(), 0.0), std::invalid_argument);
   EXPECT_THROW(Sim3(SO3(), Eigen::Vector3d::Zero(), -1.0), std::invalid_argument);
+}
+
+// Every factory that takes outside data refuses non-finite input, naming the argument.
+template <class F>
+void expect_invalid(F&& make, const std::string& names) {
+  try {
+    make();
+    ADD_FAILURE() << "accepted: expected std::invalid_argument naming " << names;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(names), std::string::npos) << e.what();
+  }
+}
+
+TEST(LieGroups, NonFiniteInputIsRefused) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  const Eigen::Vector3d t_inf(0, 0, inf);
+  expect_invalid([&] { return SE3(I, t_inf); }, "SE3: t");
+  expect_invalid([&] { return SE3(I, Eigen::Vector3d(nan, 0, 0)); }, "SE3: t");
+  expect_invalid([&] { return Sim3(I, Eigen::Vector3d(nan, 0, 0), 1.0); }, "Sim3: t");
+  expect_invalid([&] { return Sim3(SO3(), t_inf, 1.0); }, "Sim3: t");
+  expect_invalid([&] { return Sim3(SO3(), Eigen::Vector3d::Zero(), nan); }, "Sim3: scale");
+  expect_invalid([&] { return Sim3(SO3(), Eigen::Vector3d::Zero(), inf); }, "Sim3: scale");
+  expect_invalid([&] { return SO3(Eigen::Quaterniond(nan, 0, 0, 1)); }, "SO3: q");
+  expect_invalid([&] { return SO3(Eigen::Quaterniond(inf, 0, 0, 0)); }, "SO3: q");
+  expect_invalid([&] { return SO3::exp(Eigen::Vector3d(0, nan, 0)); }, "SO3.exp: omega");
+  expect_invalid([&] { return SO3::exp(Eigen::Vector3d(1e200, 0, 0)); }, "SO3.exp: omega");
+  SE3::Tangent xi6 = SE3::Tangent::Zero();
+  xi6(2) = inf;
+  expect_invalid([&] { return SE3::exp(xi6); }, "SE3.exp: xi");
+  xi6(2) = 0.0;
+  xi6(4) = nan;
+  expect_invalid([&] { return SE3::exp(xi6); }, "SE3.exp: xi");
+  Sim3::Tangent xi7 = Sim3::Tangent::Zero();
+  xi7(0) = nan;
+  expect_invalid([&] { return Sim3::exp(xi7); }, "Sim3.exp: xi");
+  xi7(0) = 0.0;
+  xi7(6) = 1000.0;  // exp(1000) overflows
+  expect_invalid([&] { return Sim3::exp(xi7); }, "Sim3.exp: xi[6]");
+  xi7(6) = -1000.0;  // exp(-1000) is 0
+  expect_invalid([&] { return Sim3::exp(xi7); }, "Sim3.exp: xi[6]");
+  // A NaN tolerance would make every comparison false, i.e. accept anything.
+  expect_invalid([&] { return SO3::from_matrix(2.0 * I, nan); }, "SO3.from_matrix: tol");
+  expect_invalid([&] { return SE3::from_matrix(2.0 * Eigen::Matrix4d::Identity(), nan); },
+                 "SE3.from_matrix: tol");
+  expect_invalid([&] { return Sim3::from_matrix(Eigen::Matrix4d::Identity(), -1.0); },
+                 "Sim3.from_matrix: tol");
+  expect_invalid([&] { return SE3(2.0 * I, Eigen::Vector3d::Zero(), nan); }, "tol");
+  expect_invalid([&] { return SO3::interpolate(SO3(), SO3(), nan); }, "SO3.interpolate: s");
+  expect_invalid([&] { return SE3::interpolate(SE3(), SE3(), inf); }, "SE3.interpolate: s");
+  expect_invalid([&] { return Sim3::interpolate(Sim3(), Sim3(), nan); }, "Sim3.interpolate: s");
+}
+
+TEST(LieGroups, CompositionOfValidElementsIsUnchecked) {
+  // Products and inverses of valid elements stay valid and do not throw; a large but finite
+  // input is accepted.
+  const Sim3 a(SO3::exp(Eigen::Vector3d(0.1, 0.2, 0.3)), Eigen::Vector3d(1e150, 0, 0), 1e-3);
+  const Sim3 b = a * a.inverse();
+  EXPECT_NEAR(b.scale(), 1.0, 1e-12);
+  const SE3 c(SO3(), Eigen::Vector3d(1e300, 0, 0));
+  EXPECT_TRUE((c * c.inverse()).matrix().allFinite());
 }
 
 }  // namespace

@@ -134,8 +134,8 @@ def known(defect: str, present: bool) -> bool:
 
 @functools.cache
 def crash_fixed(reproducer: str) -> bool:
-    """Whether a known crash is gone: runs its reproducer (Python code) once, in a child
-    interpreter (it would kill this one). Properties feed the crashing inputs only then."""
+    """Whether a former crash stays fixed: runs its reproducer (Python code) once, in a child
+    interpreter (a crash would kill this one); True when the child exits cleanly."""
     child = subprocess.run([sys.executable, "-c", reproducer], capture_output=True, timeout=120)
     return child.returncode == 0
 

@@ -20,7 +20,6 @@ from test_fuzz_arrays import (
     crash_fixed,
     finite_or_special,
     fuzz_summary,  # noqa: F401  (the case count)
-    known,
     mostly,
     outcome,
     scalars,
@@ -121,6 +120,8 @@ def _angles(data: st.DataObject, descriptors: Any, choice: int) -> Any:
     return out
 
 
+# Regression (fixed): match_descriptors segfaulted on a non-finite or huge angle in its
+# rotation histogram (filter_by_rotation). Run in a child: a crash would kill this interpreter.
 ROTATION_CRASH = """
 import numpy as np
 from motslam import _core
@@ -134,19 +135,8 @@ except ValueError:
 """
 
 
-def _rotation_crash_fixed() -> bool:
-    return crash_fixed(ROTATION_CRASH)
-
-
-def _wild(angles: Any) -> bool:
-    """Angles the rotation histogram crashes on: not finite, or beyond float32."""
-    if angles is None:
-        return False
-    try:
-        a = np.asarray(angles, dtype=np.float64)
-    except (TypeError, ValueError):
-        return False
-    return bool(np.any(~np.isfinite(a) | (np.abs(a) > 3.4e38)))
+def test_rotation_histogram_crash_stays_fixed() -> None:
+    assert crash_fixed(ROTATION_CRASH)
 
 
 @FUZZ
@@ -166,11 +156,6 @@ def test_matchers(a: Any, b: Any, data: st.DataObject, max_distance: Any, ratio:
         d = np.asarray(d)
         assert d.shape == (np.asarray(a).shape[0], np.asarray(b).shape[0])
         assert np.all((d >= 0) & (d <= 256))
-    if not _rotation_crash_fixed() and known(
-        "match_descriptors segfaults on a non-finite or huge angle (filter_by_rotation)",
-        _wild(angles1) or _wild(angles2),
-    ):
-        return
     m = outcome(
         "match_descriptors",
         lambda: _core.match_descriptors(a, b, angles1, angles2, max_distance, ratio),

@@ -18,7 +18,6 @@ from test_fuzz_arrays import (
     arrays,
     finite_or_special,
     fuzz_summary,  # noqa: F401  (the case count)
-    known,
     mostly,
     outcome,
     scalars,
@@ -78,13 +77,9 @@ def test_exp_log_act(name: str, data: st.DataObject, pts: Any) -> None:
     g = outcome(f"{name}.exp", lambda: cls.exp(xi))
     if g is None:
         return
-    M = np.asarray(g.matrix())
-    assert M.shape == (size, size)
-    xi_array = np.asarray(xi)
-    finite_input = xi_array.dtype.kind in "biuf" and np.all(np.isfinite(xi_array))
-    if finite_input and np.all(np.isfinite(M)):
-        log = np.asarray(g.log())
-        assert log.shape == (dof,)
+    _assert_valid(g, size)  # non-finite input is refused, so an accepted one is finite
+    log = np.asarray(g.log())
+    assert log.shape == (dof,)
     out = outcome(f"{name}.act", lambda: g.act(pts))
     if out is not None:
         assert np.asarray(out).shape == np.asarray(pts).shape
@@ -109,9 +104,6 @@ def test_constructors(name: str, R: Any, t: Any, scale: Any, use_rotation: bool,
         g = outcome("SE3(R, t)", lambda: cls(R, t))
     else:
         g = outcome("Sim3(R, t, s)", lambda: cls(R, t, scale))
-    finite = g is None or np.all(np.isfinite(np.asarray(g.matrix())))
-    if known(f"{name}(R, t) accepts a non-finite t (from_matrix refuses it)", not finite):
-        return
     if g is not None:
         _assert_valid(g, size)
         if name == "Sim3":
@@ -132,17 +124,15 @@ def test_interpolate_and_unpickle(name: str, data: st.DataObject, s: Any, state:
     a = outcome(f"{name}.exp", lambda: cls.exp(xa))
     b = outcome(f"{name}.exp", lambda: cls.exp(xb))
     if a is not None and b is not None:
-        outcome(f"{name}.interpolate", lambda: cls.interpolate(a, b, s))
+        g = outcome(f"{name}.interpolate", lambda: cls.interpolate(a, b, s))
+        if g is not None:
+            _assert_valid(g, size)
         outcome(f"{name}.__mul__", lambda: a * b)
         outcome(f"{name}.inverse", lambda: a.inverse())
-    # Unpickling: a state is accepted only when it is a valid element. (A blank object whose
-    # __setstate__ failed is never used: pybind11 leaves it uninitialised.)
+    # Unpickling: a state is accepted only when it is a valid element, else ValueError. (A
+    # blank object whose __setstate__ failed is never used: pybind11 leaves it uninitialised.)
     blank: Any = cls.__new__(cls)  # type: ignore[call-overload]
-    bad_state = {
-        IndexError: f"{name}.__setstate__(()) raises IndexError, not ValueError",
-        RuntimeError: f"{name}.__setstate__((None,)) raises RuntimeError (a failed cast)",
-    }
-    if outcome(f"{name}.__setstate__", lambda: blank.__setstate__(state) or True, bad_state):
+    if outcome(f"{name}.__setstate__", lambda: blank.__setstate__(state) or True):
         _assert_valid(blank, size)
 
 

@@ -99,10 +99,11 @@ def detection_fields(draw: st.DrawFn) -> dict[str, Any]:
     return fields
 
 
-# The binding's masks conversion reads a freed copy when the masks are not already int32 (an
-# (H, W) map) or C-contiguous bool ((N, H, W)): ``ensure(a).unchecked()`` keeps a view of a
-# temporary. A heap use-after-free (AddressSanitizer stops on it); a valid all-zero uint8 map
-# is then refused with a ValueError, which is how this child detects the fix.
+# Regression (fixed): the binding's masks conversion read a freed copy when the masks were
+# not already int32 (an (H, W) map) or C-contiguous bool ((N, H, W)): ``ensure(a).unchecked()``
+# kept a view of a temporary, a heap use-after-free that AddressSanitizer stops on (the
+# sanitizer run preloads ASan into the child too). A crash would kill this interpreter, so the
+# reproducer runs in a child, and the properties below feed such masks unaltered.
 MASKS_UAF = """
 import numpy as np
 from motslam import _core
@@ -112,35 +113,27 @@ depth = np.full((64, 96), 5.0, np.float32)
 camera = _core.PinholeCamera(60.0, 60.0, 48.0, 32.0, 96, 64)
 for _ in range(10):
     system = _core.System(_core.Config(camera=camera))
-    system.step(image, depth=depth, masks=np.zeros((64, 96), np.uint8))
+    out = system.step(image, depth=depth, masks=np.zeros((64, 96), np.uint8))
+    assert out.tracking_state in ("ok", "initializing"), out.tracking_state
+# An int64 map and non-contiguous bool masks, both converted by the binding.
+boxes = np.array([[0.0, 0.0, 10.0, 10.0], [20.0, 20.0, 30.0, 30.0]])
+bool_masks = np.zeros((2, 96, 64), bool).transpose(0, 2, 1)
+bool_masks[0, :10, :10] = bool_masks[1, 20:30, 20:30] = True
+int_map = np.zeros((64, 96), np.int64)
+int_map[:10, :10], int_map[20:30, 20:30] = 1, 2
+for masks in (int_map, bool_masks):
+    system = _core.System(_core.Config(camera=camera))
+    for t in range(3):
+        system.step(image, depth=depth, timestamp=0.1 * t, boxes=boxes,
+                    scores=np.array([0.95, 0.95]), labels=np.array([1, 1], np.int32), masks=masks)
 """
-_MASKS_UAF_TEXT = "System.step reads a freed copy of masks that are not int32 / C-contiguous bool"
 
 
-def _safe_masks(masks: Any) -> Any:
-    """Until the masks use-after-free is fixed: masks in the layout the binding views in
-    place (the same values), recorded as a known defect when a conversion was needed."""
-    if masks is None or crash_fixed(MASKS_UAF):
-        return masks
-    try:  # lists and tensors are converted by the binding too
-        masks = np.asarray(masks)
-    except Exception:
-        return masks
-    if masks.size == 0:
-        return masks
-    if masks.ndim == 2 and masks.dtype.kind in "iu" and masks.dtype != np.int32:
-        known(_MASKS_UAF_TEXT, True)
-        with np.errstate(all="ignore"):
-            return np.ascontiguousarray(masks.astype(np.int64).clip(-(2**31), 2**31 - 1), np.int32)
-    if masks.ndim == 3 and masks.dtype == np.bool_ and not masks.flags.c_contiguous:
-        known(_MASKS_UAF_TEXT, True)
-        return np.ascontiguousarray(masks)
-    return masks
+def test_masks_use_after_free_stays_fixed() -> None:
+    assert crash_fixed(MASKS_UAF)
 
 
 def _engine_step(system: _core.System, image: Any, depth: Any, t: Any, d: dict[str, Any]) -> Any:
-    if "masks" in d:
-        d = {**d, "masks": _safe_masks(d["masks"])}
     return system.step(
         image,
         depth=depth,
@@ -254,7 +247,6 @@ def test_frame_input_and_system_step(
         )
         if fi is None:
             return
-    fi.detections.masks = _safe_masks(fi.detections.masks)
     result = outcome("motslam.System.step", lambda: system.step(fi))
     if result is not None:
         _assert_clean(result)

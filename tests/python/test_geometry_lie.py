@@ -186,6 +186,73 @@ def test_shape_and_value_errors() -> None:
 
 
 def test_pickle_and_copy() -> None:
-    for g in [random_se3(), Sim3.exp(RNG.normal(size=7)), SO3.exp(rotvec(1.0))]:
+    groups: list[Any] = [random_se3(), Sim3.exp(RNG.normal(size=7)), SO3.exp(rotvec(1.0))]
+    for g in groups:
         for h in [pickle.loads(pickle.dumps(g)), copy.deepcopy(g), copy.copy(g)]:
             np.testing.assert_allclose(h.matrix(), g.matrix(), atol=1e-15)
+
+
+NAN, INF = float("nan"), float("inf")
+
+
+@pytest.mark.parametrize(
+    "make,names",
+    [
+        (lambda: SE3(np.eye(3), [0.0, 0.0, INF]), "SE3: t must be a finite"),
+        (lambda: SE3(np.eye(3), [NAN, 0.0, 0.0]), "SE3: t must be a finite"),
+        (lambda: SE3(np.full((3, 3), NAN), np.zeros(3)), "non-finite"),
+        (lambda: Sim3(np.eye(3), [NAN, 0.0, 0.0], 1.0), "Sim3: t must be a finite"),
+        (lambda: Sim3(np.eye(3), np.zeros(3), NAN), "Sim3: scale must be finite"),
+        (lambda: Sim3(np.eye(3), np.zeros(3), INF), "Sim3: scale must be finite"),
+        (lambda: SO3.exp([0.0, NAN, 0.0]), "SO3.exp: omega must be a finite"),
+        (lambda: SO3.exp([1e200, 0.0, 0.0]), "SO3.exp: omega"),
+        (lambda: SE3.exp([0.0, 0.0, INF, 0.0, 0.0, 0.0]), "SE3.exp: xi must be a finite"),
+        (lambda: SE3.exp([0.0, 0.0, 0.0, NAN, 0.0, 0.0]), "SE3.exp: xi must be a finite"),
+        (lambda: Sim3.exp([NAN] + [0.0] * 6), "Sim3.exp: xi must be a finite"),
+        (lambda: Sim3.exp([0.0] * 6 + [1000.0]), r"Sim3.exp: xi\[6\] = log\(scale\)"),
+        (lambda: Sim3.exp([0.0] * 6 + [-1000.0]), r"Sim3.exp: xi\[6\] = log\(scale\)"),
+        (lambda: SO3.from_matrix(2.0 * np.eye(3), NAN), "SO3.from_matrix: tol must be"),
+        (lambda: SE3.from_matrix(np.eye(4), -1.0), "SE3.from_matrix: tol must be"),
+        (lambda: Sim3.from_matrix(np.eye(4), NAN), "Sim3.from_matrix: tol must be"),
+        (lambda: SO3.interpolate(SO3(), SO3(), NAN), "SO3.interpolate: s must be finite"),
+        (lambda: SE3.interpolate(SE3(), SE3(), INF), "SE3.interpolate: s must be finite"),
+        (lambda: Sim3.interpolate(Sim3(), Sim3(), NAN), "Sim3.interpolate: s must be finite"),
+    ],
+)
+def test_non_finite_input_is_refused(make: Callable[[], Any], names: str) -> None:
+    """Every constructor and factory refuses NaN / inf with ValueError naming the argument
+    (a NaN tolerance would make every comparison false, that is accept anything)."""
+    with pytest.raises(ValueError, match=names):
+        make()
+
+
+def test_large_finite_input_is_accepted() -> None:
+    g = Sim3(np.eye(3), [1e150, 0.0, 0.0], 1e-3)
+    np.testing.assert_allclose((g * g.inverse()).matrix(), np.eye(4), atol=1e-6)
+    assert np.isfinite(SE3.exp([1e300, 0.0, 0.0, 0.0, 0.0, 0.0]).matrix()).all()
+    assert Sim3.exp([0.0] * 6 + [600.0]).scale() == pytest.approx(np.exp(600.0))
+
+
+@pytest.mark.parametrize("group,size", [(SO3, 3), (SE3, 4), (Sim3, 4)])
+@pytest.mark.parametrize(
+    "state,expected",
+    [
+        ((), r"state must be a 1-tuple \(T,\)"),
+        ((np.eye(4), np.eye(4)), r"state must be a 1-tuple \(T,\)"),
+        (np.eye(4), r"state must be a 1-tuple \(T,\)"),
+        ((None,), r"state\[0\]: expected a float array of shape"),
+        ((np.zeros((2, 2)),), r"state\[0\]: expected a float array of shape"),
+    ],
+)
+def test_malformed_pickle_state_is_a_value_error(
+    group: Any, size: int, state: Any, expected: str
+) -> None:
+    blank = group.__new__(group)
+    with pytest.raises(ValueError, match=rf"^{group.__name__}\.__setstate__: {expected}"):
+        blank.__setstate__(state)
+    bad = np.full((size, size), NAN)
+    with pytest.raises(ValueError, match="non-finite"):
+        group.__new__(group).__setstate__((bad,))
+    good = group.__new__(group)
+    good.__setstate__((np.eye(size),))
+    np.testing.assert_array_equal(good.matrix(), np.eye(size))

@@ -67,8 +67,8 @@ def test_low_scores_and_other_modes_give_no_tracks(seq: Sequence) -> None:
     )
     for mode, d in (("motslam", low), ("mono", det)):
         system = System(_core.Config(camera=seq.camera, mode=mode))
-        for _ in range(3):
-            out = system.step(FrameInput(frame.image, frame.depth, d, frame.timestamp))
+        for k in range(3):  # the same frame again, at increasing timestamps
+            out = system.step(FrameInput(frame.image, frame.depth, d, frame.timestamp + 0.1 * k))
             assert out.objects == [] and out.num_object_keypoints == 0
     # With their real scores, the first frame's detections are tracks at once (min_hits 1 is
     # met while frame_count <= min_hits) and their keypoints are labelled.

@@ -176,3 +176,29 @@ def test_a_frame_made_from_bad_fields_never_exists(
         )
     with pytest.raises(ValueError, match="^timestamp: expected"):
         FrameInput(image=f.image, depth=f.depth, detections=f.detections, timestamp=np.inf)
+
+
+def test_a_timestamp_not_after_the_previous_is_rejected(
+    frames: tuple[_core.Config, list[FrameInput]],
+) -> None:
+    """Equal and earlier timestamps are refused, naming the previous one; state unchanged."""
+    config, seq = frames
+    assert np.all(np.diff([f.timestamp for f in seq]) > 0)
+    plain = _run(config, seq, motslam.System.step, lambda: motslam.System(config), [])
+    system = motslam.System(config)
+    results = []
+    for k, f in enumerate(seq):
+        if k > 0:
+            previous = seq[k - 1].timestamp
+            for t in (previous, np.nextafter(previous, -np.inf), previous - 10.0, 0.0):
+                with pytest.raises(
+                    ValueError,
+                    match=rf"^timestamp: expected a value greater "
+                    rf"than the previous frame's {previous!r}, got",
+                ):
+                    system.step(_bad(f, timestamp=float(t)))
+        results.append(system.step(f))
+    _assert_identical(plain, _outputs(results, system.trajectory()))
+    # The message names the previous value.
+    with pytest.raises(ValueError, match=rf"previous frame's {seq[-1].timestamp!r}, got"):
+        system.step(_bad(seq[-1], timestamp=seq[-1].timestamp))

@@ -21,16 +21,20 @@ class SE3 {
   using Point = Eigen::Vector3d;
 
   SE3() : t_(Eigen::Vector3d::Zero()) {}
+  /// From a rotation and a translation, unchecked: the engine builds transforms this way per
+  /// point and per composition. Data from outside goes through the checked factories below.
   SE3(const SO3& R, const Eigen::Vector3d& t) : R_(R), t_(t) {}
-  /// From a rotation matrix and translation; throws std::invalid_argument if R is not a rotation.
-  SE3(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double tol = 1e-5)
-      : R_(SO3::from_matrix(R, tol)), t_(t) {}
+  /// From a rotation matrix and translation; throws std::invalid_argument if R is not a rotation
+  /// or t has a non-finite entry.
+  SE3(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double tol = 1e-5);
 
   static SE3 Identity() { return SE3(); }
+  /// Throws std::invalid_argument if xi has a non-finite entry.
   static SE3 exp(const Tangent& xi);
   /// From a 4x4 homogeneous matrix; throws std::invalid_argument unless the top-left block is
   /// a rotation and the last row is [0 0 0 1] (within `tol`).
   static SE3 from_matrix(const Eigen::Matrix4d& T, double tol = 1e-5);
+  /// Throws std::invalid_argument unless s is finite.
   static SE3 interpolate(const SE3& a, const SE3& b, double s);
 
   Tangent log() const;

@@ -20,16 +20,18 @@ class Sim3 {
   using Point = Eigen::Vector3d;
 
   Sim3() : t_(Eigen::Vector3d::Zero()) {}
-  /// Throws std::invalid_argument unless scale is finite and > 0.
+  /// Throws std::invalid_argument unless t is finite and scale is finite and > 0.
   Sim3(const SO3& R, const Eigen::Vector3d& t, double scale);
-  /// Throws std::invalid_argument if R is not a rotation or scale is not > 0.
+  /// Throws std::invalid_argument if R is not a rotation, t is not finite or scale is not > 0.
   Sim3(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double scale, double tol = 1e-5);
 
   static Sim3 Identity() { return Sim3(); }
+  /// Throws std::invalid_argument if xi has a non-finite entry or exp(sigma) overflows.
   static Sim3 exp(const Tangent& xi);
   /// From a 4x4 matrix [[s R, t], [0, 1]]; s is recovered as cbrt(det(sR)). Throws
   /// std::invalid_argument if sR / s is not a rotation, s <= 0 or the last row is wrong.
   static Sim3 from_matrix(const Eigen::Matrix4d& T, double tol = 1e-5);
+  /// Throws std::invalid_argument unless s is finite.
   static Sim3 interpolate(const Sim3& a, const Sim3& b, double s);
 
   Tangent log() const;
@@ -56,6 +58,10 @@ class Sim3 {
   static Eigen::Matrix3d calc_w(const Eigen::Vector3d& omega, double sigma);
 
  private:
+  struct Trusted {};
+  // Unchecked: for compositions and inverses of valid elements.
+  Sim3(const SO3& R, const Eigen::Vector3d& t, double scale, Trusted)
+      : R_(R), t_(t), scale_(scale) {}
   SO3 R_;
   Eigen::Vector3d t_;
   double scale_ = 1.0;
