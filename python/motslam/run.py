@@ -10,6 +10,8 @@ writes into ``out_dir``:
 ``trajectory_kitti.txt``   the same poses, KITTI odometry format
 ``states.txt``             ``frame state`` per frame (``initializing``, ``ok``, ``lost``)
 ``map_points.txt``         the final map's points, world frame, ``x y z`` per line
+``tracks.txt``             the tracked objects (``motslam`` mode), KITTI tracking format
+                           with score; 3D fields in each frame's camera (:mod:`motslam.tracks`)
 ``config.yaml``            the settings used (``motslam run --config`` reads it back)
 ``run.json``               what was run: source, layout, frame range, front-end, mode
 ``ground_truth/``          the source's ground truth as a sequence folder without images
@@ -207,7 +209,8 @@ def run_loader(
             if ids is not None:
                 keypoints[f"{i:06d}_obj"] = np.asarray(ids, np.int32).reshape(-1)
         objects = getattr(result, "objects", None) or []
-        tracks.add(i, objects)
+        # 3D rows in this frame's camera: T_co = inv(T_wc) @ T_wo (motslam.tracks)
+        tracks.add(i, objects, np.asarray(result.T_wc, np.float64))
         bar.set_postfix(
             state=result.tracking_state,
             objects=len(objects),

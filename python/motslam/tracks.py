@@ -1,43 +1,108 @@
 """The objects a run tracked, frame by frame, as KITTI tracking rows (``tracks.txt``).
 
 Each :class:`motslam.StepResult` carries ``objects``: the confirmed SORT tracks matched in that
-frame (``track_id``, ``label``, ``score``, ``box``). :class:`TrackLog` gathers them into
-:class:`~motslam.data.TrackingLabels`, which ``motslam eval`` scores with CLEAR MOT. Until the
-objects have 3D states, the 3D columns hold the KITTI devkit's "not given" values (dims -1,
-location -1000, ry and alpha -10), which the evaluation recognises and skips.
+frame (``track_id``, ``label``, ``score``, ``box``) and, once the object has a 3D state,
+``has_pose``, ``T_wo`` (object -> world) and ``dims`` (h, w, l). :class:`TrackLog` gathers them
+into :class:`~motslam.data.TrackingLabels`, which ``motslam eval`` scores with CLEAR MOT and
+KITTI AP. The 3D columns are in the camera frame of each frame (DESIGN section 4): with the
+frame's camera pose ``T_wc``, ``T_co = inv(T_wc) @ T_wo`` gives the KITTI box
+(:func:`motslam._core.pose_to_box3d`: bottom-centre location, dims, ``ry``) and the observation
+angle ``alpha = ry - atan2(x, z)`` wrapped to (-pi, pi] (the KITTI devkit's convention, checked
+against the simulator's and KITTI's own labels). The 2D box is the track's. An object without
+a pose (or a frame logged without ``T_wc``) keeps the devkit's "not given" values (dims -1,
+location -1000, ry and alpha -10), which the evaluation recognises and skips in 3D.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from motslam._core import pose_to_box3d
 from motslam.data import TrackingLabels, write_tracking_labels
 from motslam.labels import CLASS_NAMES
+
+FloatArray = npt.NDArray[np.float64]
 
 #: KITTI's values for a column that is not given.
 NO_DIMS = -1.0
 NO_LOCATION = -1000.0
 NO_ANGLE = -10.0
+#: The "not given" 3D box row ``[x, y, z, h, w, l, ry]``.
+NO_BOX3D = (NO_LOCATION, NO_LOCATION, NO_LOCATION, NO_DIMS, NO_DIMS, NO_DIMS, NO_ANGLE)
+
+
+def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
+    """Angles wrapped to (-pi, pi]."""
+    a = np.asarray(angle, dtype=np.float64)
+    out = np.asarray(np.mod(a + math.pi, 2.0 * math.pi) - math.pi, dtype=np.float64)
+    return np.where(out == -math.pi, math.pi, out)
+
+
+def observation_angle(boxes3d: npt.ArrayLike) -> FloatArray:
+    """KITTI's observation angle ``alpha = ry - atan2(x, z)`` (wrapped to (-pi, pi]) of
+    boxes (N, 7) ``[x, y, z, h, w, l, ry]`` in the camera frame."""
+    b = np.asarray(boxes3d, dtype=np.float64).reshape(-1, 7)
+    return wrap_angle(b[:, 6] - np.arctan2(b[:, 0], b[:, 2]))
+
+
+def object_boxes3d(T_wc: npt.ArrayLike, T_wo: npt.ArrayLike, dims: npt.ArrayLike) -> FloatArray:
+    """KITTI boxes (N, 7) in the camera frame of objects at ``T_wo`` (N, 4, 4), sizes ``dims``
+    (N, 3) h w l, seen from a camera at ``T_wc`` (4, 4)."""
+    T_cw = np.linalg.inv(np.asarray(T_wc, dtype=np.float64).reshape(4, 4))
+    T_wo_all = np.asarray(T_wo, dtype=np.float64).reshape(-1, 4, 4)
+    d = np.asarray(dims, dtype=np.float64).reshape(-1, 3)
+    if T_wo_all.shape[0] != d.shape[0]:
+        raise ValueError(
+            f"T_wo, dims: expected as many poses as sizes, got {T_wo_all.shape[0]} and {d.shape[0]}"
+        )
+    if d.shape[0] == 0:
+        return np.zeros((0, 7))
+    T_co = np.ascontiguousarray(T_cw[None] @ T_wo_all)
+    return np.asarray(pose_to_box3d(T_co, np.ascontiguousarray(d)), dtype=np.float64)
+
+
+def object_box3d(obj: Any, T_wc: npt.ArrayLike | None) -> FloatArray | None:
+    """The KITTI box (7,) of a step's object in the camera frame of ``T_wc``, or None when
+    the object has no pose (``has_pose`` false or absent), no finite pose or ``T_wc`` is None."""
+    if T_wc is None or not bool(getattr(obj, "has_pose", False)):
+        return None
+    T_wo = np.asarray(obj.T_wo, dtype=np.float64).reshape(4, 4)
+    dims = np.asarray(obj.dims, dtype=np.float64).reshape(3)
+    T = np.asarray(T_wc, dtype=np.float64).reshape(4, 4)
+    if not (np.all(np.isfinite(T_wo)) and np.all(np.isfinite(dims)) and np.all(np.isfinite(T))):
+        return None
+    if not np.all(dims > 0):
+        return None
+    return object_boxes3d(T, T_wo[None], dims[None])[0]
 
 
 class TrackLog:
     """The tracked objects of a run; :meth:`add` once per frame, then :meth:`write`."""
 
     def __init__(self) -> None:
-        self._rows: list[tuple[int, int, str, float, tuple[float, float, float, float]]] = []
+        self._rows: list[tuple[int, int, str, float, tuple[float, ...], tuple[float, ...]]] = []
 
-    def add(self, frame: int, objects: Iterable[Any]) -> None:
-        """Record the ``objects`` of a step (``track_id``, ``label``, ``score``, ``box``)."""
+    def add(self, frame: int, objects: Iterable[Any], T_wc: npt.ArrayLike | None = None) -> None:
+        """Record the ``objects`` of a step (``track_id``, ``label``, ``score``, ``box``; with
+        ``has_pose``, ``T_wo``, ``dims`` a 3D box) seen from the camera pose ``T_wc`` (4, 4) of
+        the frame (None: 2D rows only)."""
+        if T_wc is not None:
+            T = np.asarray(T_wc, dtype=np.float64)
+            if T.shape != (4, 4):
+                raise ValueError(f"T_wc: expected a (4, 4) camera pose, got shape {T.shape}")
         for obj in objects:
             label = int(obj.label)
             if label not in CLASS_NAMES:
                 raise ValueError(f"objects: unknown class id {label} (expected {CLASS_NAMES})")
             x1, y1, x2, y2 = (float(v) for v in np.asarray(obj.box, np.float64).reshape(4))
+            box3d = object_box3d(obj, T_wc)
             self._rows.append(
                 (
                     int(frame),
@@ -45,6 +110,7 @@ class TrackLog:
                     CLASS_NAMES[label],
                     float(obj.score),
                     (x1, y1, x2, y2),
+                    NO_BOX3D if box3d is None else tuple(float(v) for v in box3d),
                 )
             )
 
@@ -55,19 +121,23 @@ class TrackLog:
         """The rows so far, in KITTI tracking form."""
         if not self._rows:
             return TrackingLabels.empty()
-        frame, track_id, types, score, boxes = zip(*self._rows, strict=True)
+        frame, track_id, types, score, boxes, boxes3d = zip(*self._rows, strict=True)
         n = len(frame)
+        b3 = np.asarray(boxes3d, dtype=np.float64).reshape(n, 7)
+        given = np.all(b3[:, 3:6] > 0, axis=1)
+        alpha = np.full(n, NO_ANGLE)
+        alpha[given] = observation_angle(b3[given])
         return TrackingLabels(
             frame=np.asarray(frame),
             track_id=np.asarray(track_id),
             type=np.asarray(types),
             truncated=-1.0,
             occluded=-1,
-            alpha=NO_ANGLE,
+            alpha=alpha,
             bbox=np.asarray(boxes, dtype=np.float64).reshape(n, 4),
-            dims=np.full((n, 3), NO_DIMS),
-            location=np.full((n, 3), NO_LOCATION),
-            ry=NO_ANGLE,
+            dims=b3[:, 3:6],
+            location=b3[:, 0:3],
+            ry=b3[:, 6],
             score=np.asarray(score, dtype=np.float64),
         )
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import motslam.sim
+from motslam import _core
 from motslam.data import read_tracking_labels
 from motslam.eval import evaluate_results
 from motslam.run import run_sequence
@@ -52,17 +53,24 @@ def highway(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_motslam_run_writes_tracks_that_match_the_ground_truth(
     highway: Path, tmp_path: Path
 ) -> None:
-    """On a synthetic highway with oracle detections, the 2D tracks of a motslam run score a
-    high 2D MOTA against label_02 (3D is skipped until objects have 3D states)."""
+    """On a synthetic highway with oracle detections, the tracks of a motslam run score a
+    high 2D MOTA against label_02, and, with the objects' 3D states, 3D rows that ``eval``
+    scores in 3D (an engine without object states writes 2D rows, skipped in 3D)."""
     result = run_sequence(highway, tmp_path / "run", frontend="oracle", progress=False)
     tracks = read_tracking_labels(tmp_path / "run" / "tracks.txt")
     assert len(tracks) > 20
     metrics = evaluate_results(tmp_path / "run", highway)
     car = metrics["tracking"]["Car"]
-    assert set(car) == {"2d"}
-    assert any("3D metrics skipped" in note for note in metrics["notes"])
     assert car["2d"]["mota"] > 0.5, car["2d"]
     assert result.metrics is not None
+    if not hasattr(_core.TrackedObject, "T_wo"):
+        assert set(car) == {"2d"}
+        assert any("3D metrics skipped" in note for note in metrics["notes"])
+        return
+    assert set(car) == {"2d", "3d"} and has_3d(tracks)
+    # measured (20 frames at 621x188, cars 40-110 m away, 5 % depth error): 15 of 80
+    # ground-truth boxes matched at 3D IoU 0.25, mean IoU 0.44
+    assert car["3d"]["tp"] >= 8 and car["3d"]["motp_iou"] > 0.3, car["3d"]
 
 
 def test_rows_with_a_3d_box_are_recognised() -> None:

@@ -102,7 +102,10 @@ def evaluate_results(
         "tracking": {class: {"2d": clear_mot(...), "3d": clear_mot(...)}},
         "detection": {class: {"bev": kitti_ap(...), "3d": ..., "2d": ...}}, "notes": [...]}``.
         Detection uses IoU 0.25 for ``bev`` and ``3d`` and 0.5 for ``2d``; tracking 0.5 in 2D
-        and 0.25 in 3D. In the written file NaN values are ``null``.
+        and 0.25 in 3D. 3D metrics (``3d`` tracking, ``bev`` and ``3d`` AP) score the rows
+        of ``tracks.txt`` that give a 3D box (KITTI's -1 dimensions mark a 2D-only row, e.g. an
+        object without a 3D state in that frame); 2D metrics score every row. In the written
+        file NaN values are ``null``.
     """
     result, seq = Path(result_dir), Path(seq_dir)
     if not result.is_dir():
@@ -133,6 +136,9 @@ def evaluate_results(
         with_3d = bool(np.any(hyp.has_box3d))
         if not with_3d:
             notes.append(f"3D metrics skipped: {tracks_path} has no 3D boxes")
+        # A row without a 3D box (an object without a 3D state) makes no 3D claim: 3D
+        # metrics score the rows that give one, 2D metrics every row.
+        hyp3 = hyp.select(hyp.has_box3d)
         modes = {m: t for m, t in DEFAULT_IOU.items() if with_3d or m == "2d"}
         ap_metrics = ("bev", "3d", "2d") if with_3d else ("2d",)
         for cls in classes:
@@ -140,12 +146,20 @@ def evaluate_results(
                 notes.append(f"{cls}: neither ground truth nor tracks, skipped")
                 continue
             metrics["tracking"][cls] = {
-                mode: clear_mot(gt, hyp, mode=mode, iou_threshold=thr, class_name=cls)
+                mode: clear_mot(
+                    gt, hyp if mode == "2d" else hyp3, mode=mode, iou_threshold=thr, class_name=cls
+                )
                 for mode, thr in modes.items()
             }
             if has_scores:
                 per = {
-                    metric: kitti_ap(gt, hyp, cls, metric=metric, sampling=ap_sampling)
+                    metric: kitti_ap(
+                        gt,
+                        hyp if metric == "2d" else hyp3,
+                        cls,
+                        metric=metric,
+                        sampling=ap_sampling,
+                    )
                     for metric in ap_metrics
                 }
                 metrics["detection"][cls] = per
