@@ -30,6 +30,7 @@ struct PyStepResult {
   bool is_keyframe = false;
   std::vector<TrackedObject> objects;
   int num_object_keypoints = 0;
+  int num_object_points = 0;
 };
 
 std::string dtype_of(const py::array& a) { return py::str(a.dtype()).cast<std::string>(); }
@@ -38,6 +39,13 @@ py::array as_array(py::handle obj, const char* name, const std::string& expected
   if (py::isinstance<py::array>(obj)) return py::reinterpret_borrow<py::array>(obj);
   py::array a = py::array::ensure(obj);  // buffer protocol (torch CPU tensors) or __array__
   if (!a) throw py::value_error(std::string(name) + ": expected " + expected);
+  return a;
+}
+
+py::array_t<double> vector3(const Eigen::Vector3d& v) {
+  py::array_t<double> a(3);
+  auto r = a.mutable_unchecked<1>();
+  for (int i = 0; i < 3; ++i) r(i) = v(i);
   return a;
 }
 
@@ -185,6 +193,7 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   out.is_keyframe = r.is_keyframe;
   out.objects = r.objects;
   out.num_object_keypoints = r.num_object_keypoints;
+  out.num_object_points = r.num_object_points;
   return out;
 }
 
@@ -342,7 +351,41 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                      "Dilation (px) of masks (or boxes) when labelling keypoints.")
       .def_readwrite("missed_track_frames", &Config::missed_track_frames,
                      "A confirmed track missed for at most this many frames labels the "
-                     "keypoints in its predicted box.");
+                     "keypoints in its predicted box.")
+      .def_readwrite("object_states", &Config::object_states,
+                     "motslam mode: estimate each confirmed track's 3D state (pose, size, "
+                     "velocity, foreground points); False: 2D tracks only.")
+      .def_readwrite("object_depth_edge_ratio", &Config::object_depth_edge_ratio,
+                     "A foreground keypoint is lifted only when every valid depth of its "
+                     "window is within this fraction of its own depth.")
+      .def_readwrite("object_depth_edge_radius_px", &Config::object_depth_edge_radius_px,
+                     "Half size r (px) of that (2r+1)^2 depth window.")
+      .def_readwrite("object_box_margin", &Config::object_box_margin,
+                     "Lifted points must lie in the object's 3D box grown by this (m) per side.")
+      .def_readwrite("object_search_radius_px", &Config::object_search_radius_px,
+                     "Projection-search radius of object points (px, times the keypoint's "
+                     "scale).")
+      .def_readwrite("object_min_points_pose", &Config::object_min_points_pose,
+                     "Matched foreground points needed for a point-based object pose.")
+      .def_readwrite("object_velocity_smoothing", &Config::object_velocity_smoothing,
+                     "Exponential smoothing a of the object velocity: v = a measured + (1-a) v.")
+      .def_readwrite("object_ba", &Config::object_ba,
+                     "Object local bundle adjustment on each keyframe (e_bg + e_fg).")
+      .def_readwrite("object_ba_max_keyframes", &Config::object_ba_max_keyframes,
+                     "Newest keyframes per object in the object BA's foreground set F'.")
+      .def_readwrite("object_ba_detection_prior", &Config::object_ba_detection_prior,
+                     "Ablation: a prior tying keyframe object poses to their 3D detections.")
+      .def_readwrite("object_prior_sigma_translation", &Config::object_prior_sigma_translation,
+                     "Sigma (m) of the detection prior's translation.")
+      .def_readwrite("object_prior_sigma_rotation", &Config::object_prior_sigma_rotation,
+                     "Sigma (rad) of the detection prior's rotation.")
+      .def_readwrite("object_ba_smoothness_prior", &Config::object_ba_smoothness_prior,
+                     "Ablation: a constant-velocity prior on consecutive keyframe object poses.")
+      .def_readwrite("object_smoothness_sigma_translation",
+                     &Config::object_smoothness_sigma_translation,
+                     "Sigma (m) of the smoothness prior's translation.")
+      .def_readwrite("object_smoothness_sigma_rotation", &Config::object_smoothness_sigma_rotation,
+                     "Sigma (rad) of the smoothness prior's rotation.");
 
   py::class_<TrackedObject>(m, "TrackedObject",
                             "A confirmed SORT track matched to a detection of the frame.")
@@ -360,6 +403,25 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
           "(4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.")
       .def_readonly("detection_index", &TrackedObject::detection_index,
                     "Index of the matched detection in the step's input.")
+      .def_readonly("has_pose", &TrackedObject::has_pose,
+                    "The object has a 3D pose (Config.object_states, a 3D box seen so far).")
+      .def_property_readonly(
+          "T_wo", [](const TrackedObject& o) { return matrix4(o.T_wo); },
+          "(4, 4) float64 object -> world (identity when has_pose is False); the object frame "
+          "is the 3D box's (geometric centre, x along the length, y down).")
+      .def_property_readonly(
+          "dims", [](const TrackedObject& o) { return vector3(o.dims); },
+          "(3,) float64 h, w, l (m): the median of its 3D detections' sizes (zeros before one).")
+      .def_property_readonly(
+          "velocity", [](const TrackedObject& o) { return vector3(o.velocity); },
+          "(3,) float64 world-frame linear velocity (m/s).")
+      .def_property_readonly(
+          "pose_source", [](const TrackedObject& o) { return pose_source_name(o.pose_source); },
+          "Where T_wo comes from: 'none', 'detection' (the frame's 3D box), 'points' (pose-only "
+          "optimisation on its foreground points), 'predicted' (constant velocity) or "
+          "'optimized' (the object local BA of this keyframe).")
+      .def_readonly("num_points", &TrackedObject::num_points,
+                    "Foreground points matched (inliers) in this frame.")
       .def("__repr__", [](const TrackedObject& o) {
         return "TrackedObject(track_id=" + std::to_string(o.track_id) +
                ", label=" + std::to_string(o.label) + ", score=" + std::to_string(o.score) + ")";
@@ -378,6 +440,8 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                     "this frame (increasing track_id); empty in other modes.")
       .def_readonly("num_object_keypoints", &PyStepResult::num_object_keypoints,
                     "Keypoints on detected objects, kept out of the camera tracking.")
+      .def_readonly("num_object_points", &PyStepResult::num_object_points,
+                    "Foreground points in the object map at the end of the step.")
       .def_readonly("num_tracked", &PyStepResult::num_tracked, "Inlier map points.")
       .def_readonly("is_keyframe", &PyStepResult::is_keyframe)
       .def("__repr__", [](const PyStepResult& r) {
@@ -421,6 +485,11 @@ while the engine runs. Raises ValueError naming the field for bad input (state u
              d["fused_points"] = st.fused_points;
              d["culled_keyframes"] = st.culled_keyframes;
              d["ba_seconds"] = st.ba_seconds;
+             d["object_ba_objects"] = st.object_ba_objects;
+             d["object_ba_object_poses"] = st.object_ba_object_poses;
+             d["object_ba_points"] = st.object_ba_points;
+             d["object_ba_observations"] = st.object_ba_observations;
+             d["object_ba_outliers"] = st.object_ba_outliers;
              return d;
            },
            "What the last keyframe's local mapping did (counts, BA seconds).")

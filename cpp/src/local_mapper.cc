@@ -15,6 +15,7 @@
 #include "motslam/cost_functions.h"
 #include "motslam/depth_reprojection_error.h"
 #include "motslam/map_point.h"
+#include "motslam/object_bundle_adjustment.h"
 #include "motslam/orb_matcher.h"
 #include "motslam/reprojection_error.h"
 #include "motslam/se3_manifold.h"
@@ -22,7 +23,8 @@
 
 namespace motslam {
 
-LocalMapper::LocalMapper(const Config& config, Map& map) : config_(config), map_(map) {}
+LocalMapper::LocalMapper(const Config& config, Map& map, ObjectMap* objects)
+    : config_(config), map_(map), objects_(objects) {}
 
 void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {
   stats_ = LocalMappingStats();
@@ -323,16 +325,36 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   stats_.local_keyframes = static_cast<int>(local.size());
   stats_.fixed_keyframes = static_cast<int>(constant.size());
   stats_.local_points = static_cast<int>(points.size());
-  if (static_cast<int>(constant.size()) >= static_cast<int>(local.size() + fixed.size())) return;
+  const bool cameras_free =
+      static_cast<int>(constant.size()) < static_cast<int>(local.size() + fixed.size());
 
-  // Parameters live in two arrays in id order: Ceres orders the blocks of an elimination
-  // group by address, so this keeps the solve independent of where the allocator puts them.
+  // The object local BA's foreground part (kMotslam with an object map): F', the objects'
+  // keyframe poses and points. Camera poses it needs outside the window are constant.
+  std::unique_ptr<ObjectBundleAdjustment> fg;
+  if (objects_ && config_.mode == Mode::kMotslam && config_.object_ba) {
+    fg = std::make_unique<ObjectBundleAdjustment>(config_, map_, *objects_);
+    fg->collect(kf);
+    if (fg->empty()) fg.reset();
+  }
+  if (!cameras_free && !fg) return;
+
+  // Parameters live in two arrays in id order (camera poses, then object poses; background
+  // points, then foreground points): Ceres orders the blocks of an elimination group by
+  // address, so this keeps the solve independent of where the allocator puts them.
   std::map<long, int> pose_slot, point_slot;
   for (const auto* group : {&local, &fixed}) {
     for (const auto& [id, k] : *group) pose_slot[id] = 0;
   }
-  std::vector<double> pose_storage(7 * pose_slot.size());
-  std::vector<double> point_storage(3 * points.size());
+  if (fg) {
+    for (long id : fg->camera_keyframes()) {
+      if (pose_slot.count(id)) continue;
+      pose_slot[id] = 0;
+      constant.insert(id);
+    }
+  }
+  const size_t n_cameras = pose_slot.size();
+  std::vector<double> pose_storage(7 * (n_cameras + (fg ? fg->num_pose_blocks() : 0)));
+  std::vector<double> point_storage(3 * (points.size() + (fg ? fg->num_point_blocks() : 0)));
   {
     int k = 0;
     for (auto& [id, slot] : pose_slot) {
@@ -349,6 +371,7 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   }
   auto pose_of = [&](long kf_id) { return &pose_storage[7 * pose_slot.at(kf_id)]; };
   auto point_of = [&](long pid) { return &point_storage[3 * point_slot.at(pid)]; };
+  if (fg) fg->bind(&pose_storage[7 * n_cameras], &point_storage[3 * points.size()], pose_of);
 
   // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
   const double bf = config_.camera.fx() * config_.virtual_baseline;
@@ -395,7 +418,17 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
       }
       if (used_points.insert(o.point_id).second) ordering->AddElementToGroup(point, 0);
     }
-    if (used_points.empty()) return;
+    if (fg) {
+      fg->add_residuals(problem, &manifold, *ordering, robust);
+      for (long id : fg->camera_keyframes()) {
+        double* pose = pose_of(id);
+        if (!used_poses.insert(id).second || !problem.HasParameterBlock(pose)) continue;
+        problem.SetManifold(pose, &manifold);
+        if (constant.count(id)) problem.SetParameterBlockConstant(pose);
+        ordering->AddElementToGroup(pose, 1);
+      }
+    }
+    if (problem.NumResidualBlocks() == 0) return;
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::DENSE_SCHUR;
     options.linear_solver_ordering = ordering;
@@ -414,13 +447,16 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
     }
   };
 
-  // Observations already failing (a point behind a camera) would stop Ceres' first step.
+  // Observations already failing (a point behind a camera) would stop Ceres' first step
+  // (ObjectBundleAdjustment::bind did the same for the foreground ones).
   for (auto& o : obs) o.valid = std::isfinite(chi2_of(o));
   solve(true, config_.ba_iterations_robust);
   classify();
+  if (fg) fg->classify(false);
   solve(false, config_.ba_iterations_refine);
   for (auto& o : obs) o.valid = true;
   classify();
+  if (fg) fg->classify(true);
 
   // Write back, then drop the observations that stayed outliers.
   for (const auto& [id, k] : local) {
@@ -439,6 +475,15 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   }
   for (const auto& [pid, mp] : points) {
     if (!mp->bad()) map_.update_point(*mp);
+  }
+  if (fg) {
+    fg->finish();
+    const ObjectBaStats& s = fg->stats();
+    stats_.object_ba_objects = s.objects;
+    stats_.object_ba_object_poses = s.object_poses;
+    stats_.object_ba_points = s.points;
+    stats_.object_ba_observations = s.observations;
+    stats_.object_ba_outliers = s.outliers;
   }
   stats_.ba_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -471,6 +516,7 @@ void LocalMapper::cull_keyframes(KeyFrame& kf) {
     }
     if (n_points > 0 && n_redundant > config_.keyframe_redundancy * n_points) {
       map_.erase_keyframe(k);
+      if (objects_) objects_->erase_keyframe(id);
       ++stats_.culled_keyframes;
     }
   }

@@ -13,9 +13,27 @@ System::System(const Config& config)
     : config_(config),
       extractor_(config.orb),
       map_(std::make_unique<Map>(config.covisibility_min_weight)),
+      object_map_(std::make_unique<ObjectMap>()),
       tracker_(std::make_unique<Tracker>(config, *map_)),
-      mapper_(std::make_unique<LocalMapper>(config, *map_)),
+      object_tracker_(std::make_unique<ObjectTracker>(config, *object_map_)),
+      mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
       sort_(config.sort) {}
+
+std::string pose_source_name(ObjectPoseSource source) {
+  switch (source) {
+    case ObjectPoseSource::kNone:
+      return "none";
+    case ObjectPoseSource::kDetection:
+      return "detection";
+    case ObjectPoseSource::kPoints:
+      return "points";
+    case ObjectPoseSource::kPredicted:
+      return "predicted";
+    case ObjectPoseSource::kOptimized:
+      return "optimized";
+  }
+  return "none";
+}
 
 void System::validate(const FrameInput& input) const {
   const int w = config_.camera.width(), h = config_.camera.height();
@@ -71,9 +89,24 @@ StepResult System::step(const FrameInput& input) {
   detections_.assign(1, input.detections);
 
   StepResult out;
-  if (config_.mode == Mode::kMotslam) track_objects(input.detections, frame, out);
+  std::vector<ObjectMeasurement> measurements;
+  if (config_.mode == Mode::kMotslam) track_objects(input.detections, frame, out, measurements);
   const TrackResult tr = tracker_->track(frame);
+  // Objects are outputs (and inputs of the object BA): they follow the camera pose and never
+  // touch the camera tracking.
+  const bool objects_on = config_.mode == Mode::kMotslam && config_.object_states;
+  if (objects_on) {
+    if (tr.state == TrackingState::kNewMap) {
+      object_map_->reset();
+      object_tracker_->reset();
+    }
+    if (tr.state != TrackingState::kInitializing) {
+      object_tracker_->track(frame, depth, measurements);
+      if (tr.new_keyframe) object_tracker_->process_keyframe(*tr.new_keyframe);
+    }
+  }
   if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
+  if (objects_on) fill_object_states(out);
 
   out.frame_id = frame.id();
   out.state = tr.state;
@@ -103,7 +136,22 @@ StepResult System::step(const FrameInput& input) {
   return out;
 }
 
-void System::track_objects(const Detections& d, Frame& frame, StepResult& out) {
+void System::fill_object_states(StepResult& out) const {
+  for (TrackedObject& t : out.objects) {
+    const ObjectState* o = object_map_->find(t.track_id);
+    if (!o) continue;
+    t.has_pose = o->has_pose;
+    if (o->has_pose) t.T_wo = o->T_wo;
+    t.dims = o->dims;
+    t.velocity = o->has_pose ? o->linear_velocity_w() : Eigen::Vector3d::Zero();
+    t.pose_source = o->source;
+    t.num_points = o->num_tracked_points;
+  }
+  out.num_object_points = object_map_->num_points();
+}
+
+void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
+                           std::vector<ObjectMeasurement>& measurements) {
   std::vector<int> kept;
   for (int k = 0; k < d.size(); ++k) {
     const auto b = d.boxes.row(k);
@@ -121,10 +169,28 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out) {
     labels(j) = d.labels(kept[j]);
   }
   const std::vector<Track> tracks = sort_.update(boxes, scores, labels);
+  measurements.clear();
+  for (const Track& t : tracks) {
+    ObjectMeasurement m;
+    m.track_id = t.track_id;
+    m.label = t.label;
+    m.confirmed = t.confirmed;
+    m.detected = t.detection_index >= 0;
+    if (m.detected) {
+      const auto row = d.boxes3d.row(kept[static_cast<size_t>(t.detection_index)]);
+      if (row.allFinite()) m.box3d = row.transpose();
+    }
+    measurements.push_back(m);
+  }
   for (const Track& t : tracks) {
     if (!t.confirmed || t.detection_index < 0) continue;
-    out.objects.push_back(
-        {t.track_id, t.label, t.score, t.box, kept[static_cast<size_t>(t.detection_index)]});
+    TrackedObject o;
+    o.track_id = t.track_id;
+    o.label = t.label;
+    o.score = t.score;
+    o.box = t.box;
+    o.detection_index = kept[static_cast<size_t>(t.detection_index)];
+    out.objects.push_back(o);
   }
   // A detector misses objects for runs of frames: a confirmed track missed for at most
   // missed_track_frames frames (and matched at least twice before) keeps its predicted box's

@@ -74,7 +74,7 @@ class SO3:
         Composition: (a * b).act(p) == a.act(b.act(p)).
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, arg0: typing.Any) -> None: ...
     def act(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
         """
         Transforms points (N, 3) -> (N, 3). float64 input is read in place.
@@ -139,7 +139,7 @@ class SE3:
         Composition: (a * b).act(p) == a.act(b.act(p)).
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, arg0: typing.Any) -> None: ...
     def act(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
         """
         Transforms points (N, 3) -> (N, 3). float64 input is read in place.
@@ -216,7 +216,7 @@ class Sim3:
         Composition: (a * b).act(p) == a.act(b.act(p)).
         """
     def __repr__(self) -> str: ...
-    def __setstate__(self, arg0: tuple) -> None: ...
+    def __setstate__(self, arg0: typing.Any) -> None: ...
     def act(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
         """
         Transforms points (N, 3) -> (N, 3). float64 input is read in place.
@@ -814,6 +814,127 @@ class Config:
     @n_levels.setter
     def n_levels(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
+    def object_ba(self) -> bool:
+        """
+        Object local bundle adjustment on each keyframe (e_bg + e_fg).
+        """
+    @object_ba.setter
+    def object_ba(self, arg0: bool) -> None: ...
+    @property
+    def object_ba_detection_prior(self) -> bool:
+        """
+        Ablation: a prior tying keyframe object poses to their 3D detections.
+        """
+    @object_ba_detection_prior.setter
+    def object_ba_detection_prior(self, arg0: bool) -> None: ...
+    @property
+    def object_ba_max_keyframes(self) -> int:
+        """
+        Newest keyframes per object in the object BA's foreground set F'.
+        """
+    @object_ba_max_keyframes.setter
+    def object_ba_max_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def object_ba_smoothness_prior(self) -> bool:
+        """
+        Ablation: a constant-velocity prior on consecutive keyframe object poses.
+        """
+    @object_ba_smoothness_prior.setter
+    def object_ba_smoothness_prior(self, arg0: bool) -> None: ...
+    @property
+    def object_box_margin(self) -> float:
+        """
+        Lifted points must lie in the object's 3D box grown by this (m) per side.
+        """
+    @object_box_margin.setter
+    def object_box_margin(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def object_depth_edge_radius_px(self) -> int:
+        """
+        Half size r (px) of that (2r+1)^2 depth window.
+        """
+    @object_depth_edge_radius_px.setter
+    def object_depth_edge_radius_px(
+        self, arg0: typing.SupportsInt | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_depth_edge_ratio(self) -> float:
+        """
+        A foreground keypoint is lifted only when every valid depth of its window is within this fraction of its own depth.
+        """
+    @object_depth_edge_ratio.setter
+    def object_depth_edge_ratio(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_min_points_pose(self) -> int:
+        """
+        Matched foreground points needed for a point-based object pose.
+        """
+    @object_min_points_pose.setter
+    def object_min_points_pose(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def object_prior_sigma_rotation(self) -> float:
+        """
+        Sigma (rad) of the detection prior's rotation.
+        """
+    @object_prior_sigma_rotation.setter
+    def object_prior_sigma_rotation(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_prior_sigma_translation(self) -> float:
+        """
+        Sigma (m) of the detection prior's translation.
+        """
+    @object_prior_sigma_translation.setter
+    def object_prior_sigma_translation(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_search_radius_px(self) -> float:
+        """
+        Projection-search radius of object points (px, times the keypoint's scale).
+        """
+    @object_search_radius_px.setter
+    def object_search_radius_px(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_smoothness_sigma_rotation(self) -> float:
+        """
+        Sigma (rad) of the smoothness prior's rotation.
+        """
+    @object_smoothness_sigma_rotation.setter
+    def object_smoothness_sigma_rotation(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_smoothness_sigma_translation(self) -> float:
+        """
+        Sigma (m) of the smoothness prior's translation.
+        """
+    @object_smoothness_sigma_translation.setter
+    def object_smoothness_sigma_translation(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def object_states(self) -> bool:
+        """
+        motslam mode: estimate each confirmed track's 3D state (pose, size, velocity, foreground points); False: 2D tracks only.
+        """
+    @object_states.setter
+    def object_states(self, arg0: bool) -> None: ...
+    @property
+    def object_velocity_smoothing(self) -> float:
+        """
+        Exponential smoothing a of the object velocity: v = a measured + (1-a) v.
+        """
+    @object_velocity_smoothing.setter
+    def object_velocity_smoothing(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
     def pnp_iterations(self) -> int: ...
     @pnp_iterations.setter
     def pnp_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
@@ -897,6 +1018,11 @@ class TrackedObject:
     """
     def __repr__(self) -> str: ...
     @property
+    def T_wo(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (4, 4) float64 object -> world (identity when has_pose is False); the object frame is the 3D box's (geometric centre, x along the length, y down).
+        """
+    @property
     def box(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         (4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.
@@ -907,9 +1033,29 @@ class TrackedObject:
         Index of the matched detection in the step's input.
         """
     @property
+    def dims(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (3,) float64 h, w, l (m): the median of its 3D detections' sizes (zeros before one).
+        """
+    @property
+    def has_pose(self) -> bool:
+        """
+        The object has a 3D pose (Config.object_states, a 3D box seen so far).
+        """
+    @property
     def label(self) -> int:
         """
         Class id (motslam.labels).
+        """
+    @property
+    def num_points(self) -> int:
+        """
+        Foreground points matched (inliers) in this frame.
+        """
+    @property
+    def pose_source(self) -> str:
+        """
+        Where T_wo comes from: 'none', 'detection' (the frame's 3D box), 'points' (pose-only optimisation on its foreground points), 'predicted' (constant velocity) or 'optimized' (the object local BA of this keyframe).
         """
     @property
     def score(self) -> float:
@@ -920,6 +1066,11 @@ class TrackedObject:
     def track_id(self) -> int:
         """
         Stable id, >= 1.
+        """
+    @property
+    def velocity(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (3,) float64 world-frame linear velocity (m/s).
         """
 
 class StepResult:
@@ -940,6 +1091,11 @@ class StepResult:
     def num_object_keypoints(self) -> int:
         """
         Keypoints on detected objects, kept out of the camera tracking.
+        """
+    @property
+    def num_object_points(self) -> int:
+        """
+        Foreground points in the object map at the end of the step.
         """
     @property
     def num_tracked(self) -> int:

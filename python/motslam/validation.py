@@ -456,6 +456,17 @@ CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
     "mask_margin_px": (_at_least(0), "an integer >= 0 (px)"),
     "missed_track_frames": (_at_least(0), "an integer >= 0"),
     "max_fixed_keyframes_ba": (_any_finite, "an integer (< 0: twice the free keyframes)"),
+    "object_depth_edge_ratio": (_positive, "a number > 0 (fraction of the keypoint's depth)"),
+    "object_depth_edge_radius_px": (_at_least(0), "an integer >= 0 (px)"),
+    "object_box_margin": (_at_least(0.0), "a number >= 0 (m)"),
+    "object_search_radius_px": (_positive, "a number > 0 (px)"),
+    "object_min_points_pose": (_at_least(3), "an integer >= 3 (a pose needs 3 points)"),
+    "object_velocity_smoothing": (_ratio, "a weight in (0, 1]"),
+    "object_ba_max_keyframes": (_at_least(1), "an integer >= 1"),
+    "object_prior_sigma_translation": (_positive, "a number > 0 (m)"),
+    "object_prior_sigma_rotation": (_positive, "a number > 0 (rad)"),
+    "object_smoothness_sigma_translation": (_positive, "a number > 0 (m)"),
+    "object_smoothness_sigma_rotation": (_positive, "a number > 0 (rad)"),
 }
 
 _MODES = ("motslam", "rgbd", "mono")

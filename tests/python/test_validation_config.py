@@ -112,6 +112,18 @@ BAD: list[tuple[str, float]] = [
     ("min_detection_score", 1.1),
     ("mask_margin_px", -1),
     ("missed_track_frames", -1),
+    ("object_depth_edge_ratio", 0.0),
+    ("object_depth_edge_radius_px", -1),
+    ("object_box_margin", -0.1),
+    ("object_search_radius_px", 0.0),
+    ("object_min_points_pose", 2),
+    ("object_velocity_smoothing", 0.0),
+    ("object_velocity_smoothing", 1.5),
+    ("object_ba_max_keyframes", 0),
+    ("object_prior_sigma_translation", 0.0),
+    ("object_prior_sigma_rotation", -1.0),
+    ("object_smoothness_sigma_translation", math.inf),
+    ("object_smoothness_sigma_rotation", 0.0),
 ]
 
 

@@ -12,6 +12,7 @@
 #include "motslam/config.h"
 #include "motslam/keyframe.h"
 #include "motslam/map.h"
+#include "motslam/object_map.h"
 
 namespace motslam {
 
@@ -27,12 +28,19 @@ struct LocalMappingStats {
   int triangulated_points = 0;  ///< new points triangulated with the covisible keyframes
   int fused_points = 0;         ///< projections fused (observation added or points merged)
   double ba_seconds = 0.0;    ///< wall time of the local BA
+  // The object local BA's foreground part (zero when it did not run):
+  int object_ba_objects = 0;       ///< objects optimised
+  int object_ba_object_poses = 0;  ///< object keyframe poses in the problem (fixed ones too)
+  int object_ba_points = 0;        ///< foreground points optimised
+  int object_ba_observations = 0;  ///< foreground observations (e_fg residuals)
+  int object_ba_outliers = 0;      ///< foreground observations erased after the BA
 };
 
 class LocalMapper {
  public:
-  /// `map` must outlive the mapper.
-  LocalMapper(const Config& config, Map& map);
+  /// `map` (and `objects`, when given) must outlive the mapper. With `objects` in kMotslam mode
+  /// and config.object_ba, the local BA is the object local BA (object_bundle_adjustment.h).
+  LocalMapper(const Config& config, Map& map, ObjectMap* objects = nullptr);
 
   /// Integrates keyframe `kf` (already in the map) and refines its neighbourhood.
   void process(const std::shared_ptr<KeyFrame>& kf);
@@ -42,7 +50,9 @@ class LocalMapper {
   /// The local BA alone: `kf` and its best covisible keyframes free (up to
   /// max_local_keyframes_ba), the other keyframes observing their points fixed, as is the
   /// map's first keyframe. Two rounds (Huber, then without the outliers and the robust loss);
-  /// observations with chi2 > 5.991 are erased after.
+  /// observations with chi2 > 5.991 are erased after. With an object map (see the
+  /// constructor) the same Ceres problem also holds the foreground part of the object local
+  /// BA: e_fg over the objects kf observes, in the object co-visible keyframes (F').
   void local_bundle_adjustment(KeyFrame& kf);
 
  private:
@@ -65,6 +75,7 @@ class LocalMapper {
 
   Config config_;
   Map& map_;
+  ObjectMap* objects_;
   std::vector<std::shared_ptr<MapPoint>> recent_points_;
   LocalMappingStats stats_;
 };

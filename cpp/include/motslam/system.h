@@ -15,6 +15,8 @@
 #include "motslam/config.h"
 #include "motslam/local_mapper.h"
 #include "motslam/map.h"
+#include "motslam/object_map.h"
+#include "motslam/object_tracker.h"
 #include "motslam/orb_extractor.h"
 #include "motslam/se3.h"
 #include "motslam/sort_tracker.h"
@@ -42,14 +44,27 @@ struct FrameInput {
 };
 
 /// A tracked object of the frame: a confirmed SORT track matched to one of this frame's
-/// detections (DESIGN section 3's out.objects; the 3D pose and size come with a later issue).
+/// detections (DESIGN section 3's out.objects), with its 3D state when Config.object_states.
 struct TrackedObject {
   int track_id = 0;            ///< stable id, >= 1
   int label = 0;               ///< class id
   double score = 0.0;          ///< the matched detection's score
   Eigen::Vector4d box = Eigen::Vector4d::Zero();  ///< x1 y1 x2 y2 (px), the filter's box
   int detection_index = -1;    ///< index of the matched detection in the step's input
+  /// The object's 3D state at the end of the step (after the keyframe's local BA): pose
+  /// (object -> world; identity when has_pose is false), size h, w, l (m; zero before its first
+  /// 3D box), world-frame linear velocity (m/s), where the pose came from and the foreground
+  /// points matched in this frame.
+  bool has_pose = false;
+  SE3 T_wo;
+  Eigen::Vector3d dims = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  ObjectPoseSource pose_source = ObjectPoseSource::kNone;
+  int num_points = 0;
 };
+
+/// "none" | "detection" | "points" | "predicted" | "optimized".
+std::string pose_source_name(ObjectPoseSource source);
 
 struct StepResult {
   long frame_id = -1;
@@ -62,6 +77,8 @@ struct StepResult {
   std::vector<TrackedObject> objects;
   /// Keypoints labelled as objects (kept out of the camera tracking), kMotslam only.
   int num_object_keypoints = 0;
+  /// Foreground points in the object map at the end of the step.
+  int num_object_points = 0;
 };
 
 class System {
@@ -87,6 +104,9 @@ class System {
 
   const Config& config() const { return config_; }
   const Map& map() const { return *map_; }
+  /// The dynamic objects and their foreground points (empty unless kMotslam with
+  /// Config.object_states).
+  const ObjectMap& object_map() const { return *object_map_; }
   const LocalMappingStats& last_mapping_stats() const { return mapper_->last_stats(); }
   /// Throws std::invalid_argument naming the field when `input` does not fit the camera.
   void validate(const FrameInput& input) const;
@@ -94,7 +114,11 @@ class System {
  private:
   /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
   /// dropped too), then the frame's keypoint labels from the instance map (or the boxes).
-  void track_objects(const Detections& detections, Frame& frame, StepResult& out);
+  /// `measurements` receives every live track for the object engine.
+  void track_objects(const Detections& detections, Frame& frame, StepResult& out,
+                     std::vector<ObjectMeasurement>& measurements);
+  /// The 3D state of the frame's objects into out.objects (after local mapping).
+  void fill_object_states(StepResult& out) const;
   /// Labels from the kept detections' masks (or boxes when there are none).
   std::vector<int> label_detections(const Detections& d, const std::vector<int>& kept,
                                     const SortTracker::Boxes& boxes,
@@ -111,7 +135,9 @@ class System {
   Config config_;
   OrbExtractor extractor_;
   std::unique_ptr<Map> map_;
+  std::unique_ptr<ObjectMap> object_map_;
   std::unique_ptr<Tracker> tracker_;
+  std::unique_ptr<ObjectTracker> object_tracker_;
   std::unique_ptr<LocalMapper> mapper_;
   std::vector<FrameRecord> records_;
   std::vector<Detections> detections_;  // of the last frame only (later issues use them)

@@ -1,0 +1,130 @@
+"""Objects in 3D (issue 5, the per-frame engine): in motslam mode every confirmed track gets a
+pose, a size and a velocity, foreground points are lifted and tracked, the points of erased
+tracks are freed, and ``object_states=False`` leaves the 2D tracks alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motslam import _core
+from motslam.data import Sequence
+from motslam.eval import evaluate_trajectory
+from motslam.eval.objects import ObjectBoxLog, centre_errors
+from motslam.frame import Detections, FrameInput
+from motslam.frontends import OracleFrontend
+from motslam.sim import generate
+from motslam.system import System
+
+SOURCES = {"none", "detection", "points", "predicted", "optimized"}
+
+
+@pytest.fixture(scope="module")
+def seq(tmp_path_factory: pytest.TempPathFactory) -> Sequence:
+    root = tmp_path_factory.mktemp("highway")
+    return Sequence(generate("highway", root, frames=24, seed=0, width=621, height=188))
+
+
+def _run(seq: Sequence, **settings: object) -> tuple[System, list[_core.StepResult], ObjectBoxLog]:
+    system = System(_core.Config(camera=seq.camera, mode="motslam", **settings))
+    frontend = OracleFrontend(seq)
+    log = ObjectBoxLog()
+    outs = []
+    for i in range(len(seq)):
+        frame = frontend[i]
+        out = system.step(frame)
+        log.add(i, frame.detections, out.objects, out.T_wc)
+        outs.append(out)
+    return system, outs, log
+
+
+@pytest.fixture(scope="module")
+def run(seq: Sequence) -> tuple[System, list[_core.StepResult], ObjectBoxLog]:
+    return _run(seq)
+
+
+def test_objects_get_poses_sizes_and_points(
+    run: tuple[System, list[_core.StepResult], ObjectBoxLog],
+) -> None:
+    _, outs, _ = run
+    objects = [o for out in outs for o in out.objects]
+    assert objects
+    sources = {o.pose_source for o in objects}
+    assert sources <= SOURCES
+    # Near cars are tracked on their points (and refined by the object BA at keyframes).
+    assert {"detection", "points"} <= sources
+    for o in objects:
+        assert o.T_wo.shape == (4, 4) and o.dims.shape == (3,) and o.velocity.shape == (3,)
+        assert o.has_pose == (o.pose_source != "none")
+        if o.has_pose:
+            R = o.T_wo[:3, :3]
+            np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
+            assert np.all(o.dims > 0)
+        else:
+            np.testing.assert_array_equal(o.T_wo, np.eye(4))
+        if o.pose_source == "points":
+            assert o.num_points >= 8
+    assert sum(o.has_pose for o in objects) >= 0.9 * len(objects)
+    assert max(out.num_object_points for out in outs) > 200
+    assert any(o.num_points >= 30 for o in objects)
+    # Highway traffic moves with the camera at up to about 30 m/s.
+    speeds = [np.linalg.norm(o.velocity) for o in objects if o.pose_source == "points"]
+    assert speeds and np.median(speeds) < 40.0
+
+
+def test_centres_against_ground_truth(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    _, _, log = run
+    assert seq.labels is not None
+    system = log.system
+    e_sys = centre_errors(seq.labels, system)
+    e_det = centre_errors(seq.labels, log.detections)
+    assert np.isfinite(e_sys).sum() >= 50
+    # Measured on this run (highway, 24 frames, 621x188, oracle noise, seed 0): 66 matched Car
+    # rows, system median 1.58 m, the raw 3D detections of the same frames 1.48 m (far cars,
+    # posed from their detections, dominate); the rows posed from points or by the object BA
+    # 0.34 m (7 matched rows).
+    assert np.nanmedian(e_sys) < 1.7
+    assert np.nanmedian(e_sys) < 1.15 * np.nanmedian(e_det)
+    tracked = np.isin(system.extra["pose_source"], ["points", "optimized"])
+    assert np.isfinite(e_sys[tracked]).sum() >= 5
+    assert np.nanmedian(e_sys[tracked]) < 0.8
+
+
+def test_erased_tracks_free_their_points(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    system, outs, _ = _run(seq)
+    assert outs[-1].num_object_points > 0
+    last = OracleFrontend(seq)[len(seq) - 1]
+    nothing = Detections()
+    max_age = system.config.sort.max_age
+    counts = []
+    for k in range(max_age + 2):
+        frame = FrameInput(last.image, last.depth, nothing, last.timestamp + 0.1 * (k + 1))
+        counts.append(system.step(frame).num_object_points)
+    # Tracks survive max_age frames without a detection, then they and their points are gone.
+    assert counts[0] > 0
+    assert counts[-1] == 0
+
+
+def test_object_states_off_gives_2d_tracks_only(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    system_off, outs_off, _ = _run(seq, object_states=False)
+    system_on, outs_on, _ = run
+    for out in outs_off:
+        assert out.num_object_points == 0
+        for o in out.objects:
+            assert not o.has_pose and o.pose_source == "none" and o.num_points == 0
+            np.testing.assert_array_equal(o.T_wo, np.eye(4))
+    # The same 2D tracks either way.
+    assert [[o.track_id for o in a.objects] for a in outs_off] == [
+        [o.track_id for o in b.objects] for b in outs_on
+    ]
+    assert seq.poses is not None
+    ape_off = evaluate_trajectory(*system_off.trajectory(), seq.times, seq.poses)["se3"]
+    ape_on = evaluate_trajectory(*system_on.trajectory(), seq.times, seq.poses)["se3"]
+    # Objects do not drag the camera (measured: 0.266 % of path with them and without).
+    assert ape_on["ape_rmse_percent"] < 1.5 * ape_off["ape_rmse_percent"] + 0.5
