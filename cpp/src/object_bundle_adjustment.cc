@@ -46,6 +46,75 @@ void apply_object_gauge(ObjectState& object, const SE3& G) {
   object.velocity = G_inv.adjoint() * object.velocity;
 }
 
+ObjectGauge object_similarity_gauge(const Map& map, const std::map<long, SE3>& keyframe_poses,
+                                    const std::map<long, SE3>& keyframe_detections,
+                                    double scale_ridge) {
+  ObjectGauge gauge;
+  const SE3 rigid = object_detection_gauge(keyframe_poses, keyframe_detections);
+  const SO3 g_R = rigid.so3();
+  // Normal equations of x = [s, h] over the keyframes with a pose, a detection and a camera.
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();
+  int n = 0;
+  for (const auto& [kf_id, T_wo] : keyframe_poses) {
+    const auto det = keyframe_detections.find(kf_id);
+    const auto kf = map.keyframe(kf_id);
+    if (det == keyframe_detections.end() || !kf) continue;
+    const SE3 T_co = kf->T_cw() * T_wo;
+    const Eigen::Vector3d d = (kf->T_cw() * det->second).translation();
+    const double w = 1.0 / std::max(1.0, d.squaredNorm());
+    Eigen::Matrix<double, 3, 4> J;
+    J.col(0) = T_co.translation();
+    J.rightCols<3>() = T_co.rotation();
+    A += w * J.transpose() * J;
+    b += w * J.transpose() * d;
+    ++n;
+  }
+  if (n == 0) {
+    gauge.G = rigid;
+    return gauge;
+  }
+  A(0, 0) += scale_ridge;
+  b(0) += scale_ridge;
+  const Eigen::Vector4d x = A.ldlt().solve(b);
+  if (!x.allFinite()) {
+    gauge.G = rigid;
+    return gauge;
+  }
+  gauge.scale = std::clamp(x(0), 1.0 / 1.25, 1.25);
+  // h = s g_t; with a clamped s, h is refitted for that s.
+  Eigen::Vector3d h = x.tail<3>();
+  if (gauge.scale != x(0)) {
+    const Eigen::Matrix3d A_h = A.bottomRightCorner<3, 3>();
+    h = A_h.ldlt().solve(b.tail<3>() - A.bottomLeftCorner<3, 1>() * gauge.scale);
+  }
+  gauge.G = SE3(g_R, h / gauge.scale);
+  return gauge;
+}
+
+void apply_object_gauge(ObjectState& object, const Map& map, const ObjectGauge& gauge) {
+  const double s = gauge.scale;
+  const Eigen::Vector3d g_t = gauge.G.translation();
+  const SO3 g_R = gauge.G.so3();
+  for (auto& [kf_id, T_wo] : object.keyframe_poses) {
+    const auto kf = map.keyframe(kf_id);
+    if (!kf) {
+      T_wo = T_wo * gauge.G;
+      continue;
+    }
+    const SE3 T_co = kf->T_cw() * T_wo;
+    const SE3 T_co_new(T_co.so3() * g_R, s * (T_co.translation() + T_co.rotation() * g_t));
+    T_wo = kf->T_cw().inverse() * T_co_new;
+  }
+  object.T_wo = object.T_wo * gauge.G;
+  for (auto& [pid, point] : object.points) {
+    point->p_o = s * (g_R.inverse() * (point->p_o - g_t));
+  }
+  SE3::Tangent v = gauge.G.inverse().adjoint() * object.velocity;
+  v.head<3>() *= s;
+  object.velocity = v;
+}
+
 ObjectBundleAdjustment::ObjectBundleAdjustment(const Config& config, const Map& map,
                                                ObjectMap& objects)
     : config_(config), map_(map), objects_(objects) {}
@@ -264,8 +333,9 @@ void ObjectBundleAdjustment::finish() {
       has_kf |= b.kf_id == kf_id_;
     }
     if (any_held) {
-      const SE3 G = object_detection_gauge(object.keyframe_poses, object.keyframe_detections);
-      apply_object_gauge(object, G);
+      const ObjectGauge gauge =
+          object_similarity_gauge(map_, object.keyframe_poses, object.keyframe_detections);
+      apply_object_gauge(object, map_, gauge);
     }
     if (has_kf && object.frame_id == kf_frame_id_) {
       object.T_wo = object.keyframe_poses.at(kf_id_);

@@ -33,9 +33,10 @@
 // poses of an object in the problem (consecutive keyframes, whatever their time spacing), but
 // for the triple that starts at the held pose (a T_co block, not a T_wo one).
 //
-// Note: e_fg is monocular, so an object's scale (its points and its distances to the cameras,
+// e_fg is monocular, so an object's scale (its points and its distances to the cameras,
 // together) is a null direction of the problem even with the held pose; Levenberg-Marquardt
-// leaves it near its start, the scale of the depth-lifted points.
+// leaves it near its start, the scale of the depth-lifted points. The gauge step therefore also
+// picks the scale that best agrees with the detections (object_similarity_gauge).
 
 #include <functional>
 #include <map>
@@ -69,6 +70,32 @@ SE3 object_detection_gauge(const std::map<long, SE3>& keyframe_poses,
 /// Applies the gauge G to `object`: keyframe poses and the current pose T_wo -> T_wo G, points
 /// p_o -> G^-1 p_o, velocity v -> Ad(G^-1) v.
 void apply_object_gauge(ObjectState& object, const SE3& G);
+
+/// The similarity gauge: besides sliding, an object's frame can be scaled about each keyframe's
+/// camera, as e_fg is monocular: every camera-frame point x_c = T_co_k p_o -> s x_c leaves every
+/// projection unchanged. The scale left by the solve is that of the depth map at the keyframes
+/// where the points were lifted (a few per cent off, the same for many frames); the detections
+/// of all the object's keyframes average that error down. In camera k, with T_co_k = (R_k, t_k)
+/// and the detected centre d_k, the fit is yaw G_R as object_detection_gauge, then s and
+/// h = s g_t minimising sum_k |s t_k + R_k h - d_k|^2 / |d_k|^2 + scale_ridge (s - 1)^2: a
+/// detection's error grows with its range, and the ridge is a prior on the current scale, so
+/// scale_ridge = (sigma_detection / sigma_scale)^2 with both relative: 0.7 for 5 % range
+/// errors of the 3D boxes against 6 % of the depth map (the oracle's levels; DD3D's and BTS's).
+/// It also decides the degenerate case of an object that keeps its place relative to the
+/// camera. s is clamped to [1/1.25, 1.25].
+struct ObjectGauge {
+  SE3 G;             ///< (g_R, g_t) in the object frame
+  double scale = 1.0;
+};
+ObjectGauge object_similarity_gauge(const Map& map, const std::map<long, SE3>& keyframe_poses,
+                                    const std::map<long, SE3>& keyframe_detections,
+                                    double scale_ridge = 0.7);
+
+/// Applies a similarity gauge: at keyframe k, T_co_k = (R_k, t_k) -> (R_k g_R, s (t_k + R_k
+/// g_t)) (so T_wo_k = T_wc_k T_co_k'), points p_o -> s g_R^T (p_o - g_t), and the current pose
+/// and velocity as apply_object_gauge with the translation scaled by s. Keyframes missing from
+/// the map keep the rigid part only.
+void apply_object_gauge(ObjectState& object, const Map& map, const ObjectGauge& gauge);
 
 /// The foreground part of one object local BA. Use: collect, then give it storage with bind,
 /// then add_residuals for each solve, classify between them, and finish.
