@@ -90,7 +90,13 @@ class ObjectTracker {
   /// none) drops its points and keyframe poses first: they were in another object frame.
   /// Does nothing for another frame. (Sliding a new object's box along the viewing ray onto
   /// the depth before its first lifting was tried and dropped: with the oracle noise it made
-  /// the centres worse, urban 30 frames paired median 1.36 m vs 1.11 m without.)
+  /// the centres worse, urban 30 frames paired median 1.36 m vs 1.11 m without. Scaling a
+  /// detection-posed object's keypoint depths by one factor fitted to its box before the box
+  /// test, k in [0.7, 1.4] (the median ray entry into the box, or the k putting most points in
+  /// the grown box nearest 1, at first liftings or at all), was tried and dropped too: parked +
+  /// replay 0003 AP_bv 81.7/66.6/61.4 became 75.0/65.1/60.4, 82.0/66.2/61.2, 79.9/66.8/63.7,
+  /// dense centre error 0.14 m -> 0.15-0.19 m; far objects (> 30 m) have ~5 smooth labelled
+  /// keypoints, too few for a point-based pose whatever their depth.)
   void process_keyframe(const KeyFrame& kf);
 
   /// Forgets the per-frame results and velocity history (the ObjectMap is reset by its owner).
