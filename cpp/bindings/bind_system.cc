@@ -30,6 +30,7 @@ struct PyStepResult {
   bool is_keyframe = false;
   std::vector<TrackedObject> objects;
   int num_object_keypoints = 0;
+  int num_static_object_keypoints = 0;
   int num_object_points = 0;
 };
 
@@ -193,6 +194,7 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   out.is_keyframe = r.is_keyframe;
   out.objects = r.objects;
   out.num_object_keypoints = r.num_object_keypoints;
+  out.num_static_object_keypoints = r.num_static_object_keypoints;
   out.num_object_points = r.num_object_points;
   return out;
 }
@@ -385,7 +387,22 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                      &Config::object_smoothness_sigma_translation,
                      "Sigma (m) of the smoothness prior's translation.")
       .def_readwrite("object_smoothness_sigma_rotation", &Config::object_smoothness_sigma_rotation,
-                     "Sigma (rad) of the smoothness prior's rotation.");
+                     "Sigma (rad) of the smoothness prior's rotation.")
+      .def_readwrite("static_object_max_speed", &Config::static_object_max_speed,
+                     "motslam mode: an object whose world centre moves slower than "
+                     "max(this, static_object_speed_ratio * camera speed) (m/s) over the "
+                     "window is static and its keypoints return to the camera tracking and "
+                     "the background map (parked cars); <= 0 (the default for now) switches "
+                     "this off.")
+      .def_readwrite("static_object_speed_ratio", &Config::static_object_speed_ratio,
+                     "Static bound relative to the camera's speed: the depth map's scale "
+                     "error makes a static object seem to move by a few per cent of it.")
+      .def_readwrite("static_object_window", &Config::static_object_window,
+                     "Seconds of object positions behind the static test (least-squares "
+                     "slope).")
+      .def_readwrite("static_object_min_samples", &Config::static_object_min_samples,
+                     "Positions (spanning half the window) needed before an object can be "
+                     "found static.");
 
   py::class_<TrackedObject>(m, "TrackedObject",
                             "A confirmed SORT track matched to a detection of the frame.")
@@ -422,6 +439,10 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
           "'optimized' (the object local BA of this keyframe).")
       .def_readonly("num_points", &TrackedObject::num_points,
                     "Foreground points matched (inliers) in this frame.")
+      .def_readonly("is_static", &TrackedObject::is_static,
+                    "The object was found static (its world centre still over the last "
+                    "Config.static_object_window s): its keypoints served the camera tracking "
+                    "of this frame.")
       .def("__repr__", [](const TrackedObject& o) {
         return "TrackedObject(track_id=" + std::to_string(o.track_id) +
                ", label=" + std::to_string(o.label) + ", score=" + std::to_string(o.score) + ")";
@@ -439,7 +460,10 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                     "motslam mode: list of TrackedObject, the confirmed tracks matched in "
                     "this frame (increasing track_id); empty in other modes.")
       .def_readonly("num_object_keypoints", &PyStepResult::num_object_keypoints,
-                    "Keypoints on detected objects, kept out of the camera tracking.")
+                    "Keypoints on detected objects (static ones included).")
+      .def_readonly("num_static_object_keypoints", &PyStepResult::num_static_object_keypoints,
+                    "Of those, keypoints on objects found static (Config.static_object_*): "
+                    "used by the camera tracking and the background map.")
       .def_readonly("num_object_points", &PyStepResult::num_object_points,
                     "Foreground points in the object map at the end of the step.")
       .def_readonly("num_tracked", &PyStepResult::num_tracked, "Inlier map points.")

@@ -113,7 +113,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     std::vector<int> out;
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if ((!mp || mp->bad()) && f.label(i) == 0) out.push_back(i);
+      if ((!mp || mp->bad()) && f.is_background(i)) out.push_back(i);
     }
     return out;
   };
@@ -205,7 +205,7 @@ void LocalMapper::fuse_into(KeyFrame& target, const std::vector<std::shared_ptr<
     const double radius = 3.0 * std::pow(scale, octave);
     int best = kOrbThLow + 1, best_i = -1;
     for (int i : f.grid().in_radius(uv.x(), uv.y(), radius, std::max(0, octave - 1), octave)) {
-      if (f.label(i) != 0) continue;
+      if (!f.is_background(i)) continue;
       const double s2 = std::pow(scale, 2.0 * f.octave(i));
       if ((f.uv(i) - uv).squaredNorm() > kChi2TwoDof * s2) continue;
       const int d = hamming_distance(mp->descriptor(), f.descriptor(i));

@@ -2,12 +2,26 @@
 
 #include <cmath>
 #include <cstdint>
+#include <set>
 #include <stdexcept>
 #include <string>
 
 #include "motslam/keypoint_labels.h"
 
 namespace motslam {
+
+namespace {
+
+StaticObjectOptions static_object_options(const Config& c) {
+  StaticObjectOptions o;
+  o.window_seconds = c.static_object_window;
+  o.min_samples = c.static_object_min_samples;
+  o.max_speed = c.static_object_max_speed;
+  o.max_speed_ratio = c.static_object_speed_ratio;
+  return o;
+}
+
+}  // namespace
 
 System::System(const Config& config)
     : config_(config),
@@ -17,7 +31,13 @@ System::System(const Config& config)
       tracker_(std::make_unique<Tracker>(config, *map_)),
       object_tracker_(std::make_unique<ObjectTracker>(config, *object_map_)),
       mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
-      sort_(config.sort) {}
+      sort_(config.sort),
+      static_objects_(static_object_options(config)) {}
+
+bool System::static_objects_on() const {
+  return config_.mode == Mode::kMotslam && config_.object_states &&
+         config_.static_object_max_speed > 0.0;
+}
 
 std::string pose_source_name(ObjectPoseSource source) {
   switch (source) {
@@ -99,6 +119,7 @@ StepResult System::step(const FrameInput& input) {
     if (tr.state == TrackingState::kNewMap) {
       object_map_->reset();
       object_tracker_->reset();
+      static_objects_.clear();
     }
     if (tr.state != TrackingState::kInitializing) {
       object_tracker_->track(frame, depth, measurements);
@@ -106,7 +127,14 @@ StepResult System::step(const FrameInput& input) {
     }
   }
   if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
-  if (objects_on) fill_object_states(out);
+  if (objects_on) {
+    // A lost frame's pose is a prediction: the object centres of it would be too.
+    if (static_objects_on() && tr.state != TrackingState::kInitializing &&
+        tr.state != TrackingState::kLost) {
+      update_static_objects(frame, measurements);
+    }
+    fill_object_states(out);
+  }
 
   out.frame_id = frame.id();
   out.state = tr.state;
@@ -150,6 +178,25 @@ void System::fill_object_states(StepResult& out) const {
   out.num_object_points = object_map_->num_points();
 }
 
+void System::update_static_objects(const Frame& frame,
+                                   const std::vector<ObjectMeasurement>& measurements) {
+  // Only poses measured from the object's own points (or refined by the object BA) say where it
+  // is; a 3D detection's pose is too noisy and a prediction would repeat the velocity.
+  const SE3 T_wc = frame.T_cw().inverse();
+  const Eigen::Vector3d camera_w = T_wc.translation();
+  std::set<int> live;
+  for (const ObjectMeasurement& m : measurements) {
+    live.insert(m.track_id);
+    const ObjectState* o = object_map_->find(m.track_id);
+    if (!o || !o->has_pose || o->frame_id != frame.id()) continue;
+    if (o->source != ObjectPoseSource::kPoints && o->source != ObjectPoseSource::kOptimized) {
+      continue;
+    }
+    static_objects_.add(m.track_id, frame.timestamp(), o->T_wo.translation(), camera_w);
+  }
+  static_objects_.retain(live);
+}
+
 void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
                            std::vector<ObjectMeasurement>& measurements) {
   std::vector<int> kept;
@@ -182,9 +229,18 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     }
     measurements.push_back(m);
   }
+  // Objects found static over the frames before this one.
+  const bool statics_on = static_objects_on();
+  std::set<int> static_ids;
+  if (statics_on) {
+    for (const Track& t : tracks) {
+      if (t.confirmed && static_objects_.is_static(t.track_id)) static_ids.insert(t.track_id);
+    }
+  }
   for (const Track& t : tracks) {
     if (!t.confirmed || t.detection_index < 0) continue;
     TrackedObject o;
+    o.is_static = static_ids.count(t.track_id) > 0;
     o.track_id = t.track_id;
     o.label = t.label;
     o.score = t.score;
@@ -217,8 +273,16 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     }
   }
   for (int i = 0; i < frame.size(); ++i) {
-    frame.set_label(i, keypoint_labels[static_cast<size_t>(i)]);
-    if (keypoint_labels[static_cast<size_t>(i)] != kBackgroundLabel) ++out.num_object_keypoints;
+    const int label = keypoint_labels[static_cast<size_t>(i)];
+    frame.set_label(i, label);
+    if (label == kBackgroundLabel) continue;
+    ++out.num_object_keypoints;
+    // A static object keeps its label (its own tracking uses it) and serves the background
+    // too; this covers the missed-track boxes of a static object as well.
+    if (label > 0 && static_ids.count(label)) {
+      frame.set_static_object(i, true);
+      ++out.num_static_object_keypoints;
+    }
   }
 }
 

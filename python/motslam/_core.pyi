@@ -1008,6 +1008,40 @@ class Config:
     @sort.setter
     def sort(self, arg0: SortConfig) -> None: ...
     @property
+    def static_object_max_speed(self) -> float:
+        """
+        motslam mode: an object whose world centre moves slower than max(this, static_object_speed_ratio * camera speed) (m/s) over the window is static and its keypoints return to the camera tracking and the background map (parked cars); <= 0 (the default for now) switches this off.
+        """
+    @static_object_max_speed.setter
+    def static_object_max_speed(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def static_object_min_samples(self) -> int:
+        """
+        Positions (spanning half the window) needed before an object can be found static.
+        """
+    @static_object_min_samples.setter
+    def static_object_min_samples(
+        self, arg0: typing.SupportsInt | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def static_object_speed_ratio(self) -> float:
+        """
+        Static bound relative to the camera's speed: the depth map's scale error makes a static object seem to move by a few per cent of it.
+        """
+    @static_object_speed_ratio.setter
+    def static_object_speed_ratio(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
+    def static_object_window(self) -> float:
+        """
+        Seconds of object positions behind the static test (least-squares slope).
+        """
+    @static_object_window.setter
+    def static_object_window(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def virtual_baseline(self) -> float: ...
     @virtual_baseline.setter
     def virtual_baseline(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
@@ -1041,6 +1075,11 @@ class TrackedObject:
     def has_pose(self) -> bool:
         """
         The object has a 3D pose (Config.object_states, a 3D box seen so far).
+        """
+    @property
+    def is_static(self) -> bool:
+        """
+        The object was found static (its world centre still over the last Config.static_object_window s): its keypoints served the camera tracking of this frame.
         """
     @property
     def label(self) -> int:
@@ -1090,12 +1129,17 @@ class StepResult:
     @property
     def num_object_keypoints(self) -> int:
         """
-        Keypoints on detected objects, kept out of the camera tracking.
+        Keypoints on detected objects (static ones included).
         """
     @property
     def num_object_points(self) -> int:
         """
         Foreground points in the object map at the end of the step.
+        """
+    @property
+    def num_static_object_keypoints(self) -> int:
+        """
+        Of those, keypoints on objects found static (Config.static_object_*): used by the camera tracking and the background map.
         """
     @property
     def num_tracked(self) -> int:

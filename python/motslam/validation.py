@@ -467,6 +467,13 @@ CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
     "object_prior_sigma_rotation": (_positive, "a number > 0 (rad)"),
     "object_smoothness_sigma_translation": (_positive, "a number > 0 (m)"),
     "object_smoothness_sigma_rotation": (_positive, "a number > 0 (rad)"),
+    "static_object_max_speed": (
+        _any_finite,
+        "a finite number (m/s; <= 0 switches static objects off)",
+    ),
+    "static_object_speed_ratio": (_at_least(0.0), "a number >= 0 (of the camera's speed)"),
+    "static_object_window": (_positive, "a number > 0 (s)"),
+    "static_object_min_samples": (_at_least(2), "an integer >= 2 (a slope needs 2 positions)"),
 }
 
 _MODES = ("motslam", "rgbd", "mono")

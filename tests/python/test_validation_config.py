@@ -124,6 +124,10 @@ BAD: list[tuple[str, float]] = [
     ("object_prior_sigma_rotation", -1.0),
     ("object_smoothness_sigma_translation", math.inf),
     ("object_smoothness_sigma_rotation", 0.0),
+    ("static_object_max_speed", math.nan),
+    ("static_object_speed_ratio", -0.1),
+    ("static_object_window", 0.0),
+    ("static_object_min_samples", 1),
 ]
 
 

@@ -175,6 +175,27 @@ struct Config {
   bool object_ba_smoothness_prior = false;
   double object_smoothness_sigma_translation = 0.2;
   double object_smoothness_sigma_rotation = 0.05;
+  /// Static objects (parked cars): an object whose world centre (from its own foreground
+  /// points or the object BA) moved slower than max(static_object_max_speed,
+  /// static_object_speed_ratio * camera speed) over the last static_object_window seconds
+  /// (least-squares slope of at least static_object_min_samples positions spanning half the
+  /// window) returns its keypoints to the camera tracking and the background map. Keeping
+  /// parked cars out loses the texture of streets lined with them (`parked`, 60 frames, seeds
+  /// 0 and 1: camera SE3 APE 1.57x the rgbd baseline's with this off, 0.81x and 1.35x on). The
+  /// ratio absorbs the depth map's scale error, which makes a static object seem to move by a
+  /// few per cent of the camera's speed; 0.5 m/s is well below any moving car's speed. A 0.5 s
+  /// window (3 samples) and a 0.3 ratio flag more parked cars sooner but measured no better.
+  /// static_object_max_speed <= 0 turns the feature off; OFF BY DEFAULT for now (0.5 m/s is
+  /// the measured setting): after a sudden 5 m camera jump along a row of parked cars
+  /// (test_system_degenerate.py::test_sudden_large_motion) the camera locks onto the next,
+  /// identical car and the pose stays behind (5.2 m error; 0.09 m with this off). Keeping
+  /// the tracker's motion-model search (search_last_frame) to label-0 keypoints cut that to
+  /// 1.45 m only: the local-map search matches the static cars too. Until the tracker checks
+  /// a jump against label-0 keypoints alone, the feature stays opt-in.
+  double static_object_max_speed = 0.0;
+  double static_object_speed_ratio = 0.15;
+  double static_object_window = 1.0;
+  int static_object_min_samples = 5;
 
   // --- local mapping ---
   /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors). Off

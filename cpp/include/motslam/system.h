@@ -20,6 +20,7 @@
 #include "motslam/orb_extractor.h"
 #include "motslam/se3.h"
 #include "motslam/sort_tracker.h"
+#include "motslam/static_objects.h"
 #include "motslam/tracker.h"
 
 namespace motslam {
@@ -61,6 +62,9 @@ struct TrackedObject {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
   ObjectPoseSource pose_source = ObjectPoseSource::kNone;
   int num_points = 0;
+  /// Found static (Config.static_object_*) before this frame's camera tracking: its keypoints
+  /// served the camera tracking and the background map of this frame.
+  bool is_static = false;
 };
 
 /// "none" | "detection" | "points" | "predicted" | "optimized".
@@ -75,8 +79,10 @@ struct StepResult {
   bool is_keyframe = false;
   /// kMotslam: the confirmed tracks matched in this frame, in increasing track id; else empty.
   std::vector<TrackedObject> objects;
-  /// Keypoints labelled as objects (kept out of the camera tracking), kMotslam only.
+  /// Keypoints labelled as objects, kMotslam only: kept out of the camera tracking unless ...
   int num_object_keypoints = 0;
+  /// ... their object is static (a subset of num_object_keypoints).
+  int num_static_object_keypoints = 0;
   /// Foreground points in the object map at the end of the step.
   int num_object_points = 0;
 };
@@ -119,6 +125,11 @@ class System {
                      std::vector<ObjectMeasurement>& measurements);
   /// The 3D state of the frame's objects into out.objects (after local mapping).
   void fill_object_states(StepResult& out) const;
+  /// The frame's point-based (or BA-refined) object centres into the static classifier, and
+  /// erased tracks out of it.
+  void update_static_objects(const Frame& frame,
+                             const std::vector<ObjectMeasurement>& measurements);
+  bool static_objects_on() const;
   /// Labels from the kept detections' masks (or boxes when there are none).
   std::vector<int> label_detections(const Detections& d, const std::vector<int>& kept,
                                     const SortTracker::Boxes& boxes,
@@ -142,6 +153,7 @@ class System {
   std::vector<FrameRecord> records_;
   std::vector<Detections> detections_;  // of the last frame only (later issues use them)
   SortTracker sort_;
+  StaticObjectClassifier static_objects_;
   long next_frame_id_ = 0;
   mutable std::mutex mutex_;  // one step at a time; readers wait for it
 };
