@@ -181,8 +181,8 @@ struct Config {
   /// (least-squares slope of at least static_object_min_samples positions spanning half the
   /// window) returns its keypoints to the camera tracking and the background map. Keeping
   /// parked cars out loses the texture of streets lined with them (`parked`, 60 frames, seeds
-  /// 0 and 1: camera SE3 APE 1.57x the rgbd baseline's with this off, 0.81x and 1.35x on). The
-  /// ratio absorbs the depth map's scale error, which makes a static object seem to move by a
+  /// 0 and 1: camera SE3 APE 1.56x and 1.57x the rgbd baseline's with this off, 1.28x and
+  /// 1.47x on; examples/eval_motslam_vs_rgbd.py). The ratio absorbs the depth map's scale error, which makes a static object seem to move by a
   /// few per cent of the camera's speed; 0.5 m/s is well below any moving car's speed. A 0.5 s
   /// window (3 samples) and a 0.3 ratio flag more parked cars sooner but measured no better.
   /// static_object_max_speed <= 0 turns the feature off; OFF BY DEFAULT for now (0.5 m/s is
