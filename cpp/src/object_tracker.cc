@@ -22,6 +22,9 @@ constexpr int kCullMinVisible = 5;
 constexpr double kCullFoundRatio = 0.25;
 /// Fallback time step (s) between frames without usable timestamps.
 constexpr double kDefaultDt = 0.1;
+// The constant-velocity prediction looks at most this far ahead (s): after a long gap in the
+// timestamps a car's old velocity says nothing, and velocity * dt could overflow SE3::exp.
+constexpr double kMaxPredictionDt = 2.0;
 
 bool measured(ObjectPoseSource s) {
   return s == ObjectPoseSource::kDetection || s == ObjectPoseSource::kPoints ||
@@ -181,7 +184,9 @@ void ObjectTracker::update_object(ObjectState& object, const ObjectMeasurement& 
   if (!(dt > 0.0)) dt = kDefaultDt;
 
   std::optional<SE3> predicted;
-  if (object.has_pose) predicted = object.T_wo * SE3::exp(object.velocity * dt);
+  if (object.has_pose) {
+    predicted = object.T_wo * SE3::exp(object.velocity * std::min(dt, kMaxPredictionDt));
+  }
   if (m.detected && m.box3d) {
     const Box3d box = Box3d::from_vector(*m.box3d);
     SE3 T_wo_det = T_wc * box.pose();

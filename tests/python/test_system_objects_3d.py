@@ -128,3 +128,20 @@ def test_object_states_off_gives_2d_tracks_only(
     ape_on = evaluate_trajectory(*system_on.trajectory(), seq.times, seq.poses)["se3"]
     # Objects do not drag the camera (measured: 0.266 % of path with them and without).
     assert ape_on["ape_rmse_percent"] < 1.5 * ape_off["ape_rmse_percent"] + 0.5
+
+
+def test_a_long_gap_in_the_timestamps_keeps_the_objects_finite(seq: Sequence) -> None:
+    """After a 1e300 s gap the constant-velocity prediction is capped (2 s ahead), so the step
+    does not throw (SE3.exp refuses a twist whose norm overflows) and the objects stay near the
+    camera."""
+    system = System(_core.Config(camera=seq.camera, mode="motslam"))
+    frontend = OracleFrontend(seq)
+    for i in range(12):
+        system.step(frontend[i])
+    f = frontend[12]
+    out = system.step(FrameInput(f.image, f.depth, f.detections, 1e300))
+    posed = [o for o in out.objects if o.has_pose]
+    assert posed, "the cars keep their poses"
+    for o in posed:
+        offset = np.asarray(o.T_wo)[:3, 3] - np.asarray(out.T_wc)[:3, 3]
+        assert np.isfinite(offset).all() and np.linalg.norm(offset) < 200.0
