@@ -31,6 +31,7 @@ __all__ = [
     "box3d_to_pose",
     "pose_to_box3d",
     "project_box3d",
+    "wrap_angle",
 ]
 
 
@@ -56,3 +57,10 @@ def project_box3d(
     """2D boxes (N, 4) x1y1x2y2 of projected KITTI boxes (N, 7), clipped at z = near_z and to
     the image; NaN rows when nothing is visible."""
     return np.asarray(_project_box3d(boxes, camera, near_z))
+
+
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
+    """Angles wrapped to (-pi, pi] (KITTI's range for ``ry`` and ``alpha``)."""
+    a = np.asarray(angle, dtype=np.float64)
+    out = np.asarray(np.mod(a + np.pi, 2.0 * np.pi) - np.pi, dtype=np.float64)
+    return np.where(out == -np.pi, np.pi, out)

@@ -15,7 +15,6 @@ location -1000, ry and alpha -10), which the evaluation recognises and skips in 
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy.typing as npt
 
 from motslam._core import pose_to_box3d
 from motslam.data import TrackingLabels, write_tracking_labels
+from motslam.geometry import wrap_angle
 from motslam.labels import CLASS_NAMES
 
 FloatArray = npt.NDArray[np.float64]
@@ -36,13 +36,6 @@ NO_LOCATION = -1000.0
 NO_ANGLE = -10.0
 #: The "not given" 3D box row ``[x, y, z, h, w, l, ry]``.
 NO_BOX3D = (NO_LOCATION, NO_LOCATION, NO_LOCATION, NO_DIMS, NO_DIMS, NO_DIMS, NO_ANGLE)
-
-
-def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
-    """Angles wrapped to (-pi, pi]."""
-    a = np.asarray(angle, dtype=np.float64)
-    out = np.asarray(np.mod(a + math.pi, 2.0 * math.pi) - math.pi, dtype=np.float64)
-    return np.where(out == -math.pi, math.pi, out)
 
 
 def observation_angle(boxes3d: npt.ArrayLike) -> FloatArray:

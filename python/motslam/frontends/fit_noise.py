@@ -35,6 +35,7 @@ from motslam.data import (
 )
 from motslam.frontends.boxes import box_iou, match_boxes
 from motslam.frontends.noise import OracleNoise, make_track_noise, miss_runs
+from motslam.geometry import wrap_angle
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -303,10 +304,6 @@ def fit_rrc(root: Path, sequences: SequenceABC[int]) -> dict[str, float]:
     return out
 
 
-def _wrap(a: FloatArray) -> FloatArray:
-    return np.asarray((a + math.pi) % (2 * math.pi) - math.pi)
-
-
 def fit_fcos3d(root: Path, seq: int = 2, fx: float = 721.5377) -> dict[str, float]:
     """FCOS3D (nuScenes car class) vs label_02 Car/Van of one sequence, matched by direction.
 
@@ -371,9 +368,9 @@ def fit_fcos3d(root: Path, seq: int = 2, fx: float = 721.5377) -> dict[str, floa
         ("minus_yaw_minus_half_pi", -yaw - math.pi / 2),
     ):
         out[f"yaw_hypothesis_{name}_median_abs_deg"] = float(
-            np.degrees(np.median(np.abs(_wrap(cand - ry))))
+            np.degrees(np.median(np.abs(wrap_angle(cand - ry))))
         )
-    dyaw = _wrap(yaw - ry)
+    dyaw = wrap_angle(yaw - ry)
     out["yaw_flip_share"] = float((np.abs(dyaw) > math.pi / 2).mean())
     for min_score in (0.0, 0.1):
         sel = score >= min_score

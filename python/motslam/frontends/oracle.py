@@ -26,6 +26,7 @@ from motslam.frontends.noise import (
     make_track_noise,
     morph_mask,
 )
+from motslam.geometry import wrap_angle
 from motslam.labels import CLASS_IDS, MOTS_IGNORE
 
 FloatArray = npt.NDArray[np.float64]
@@ -40,10 +41,6 @@ def tracked_labels(labels: TrackingLabels | None) -> TrackingLabels:
         return TrackingLabels.empty()
     keep = np.isin(labels.type, list(CLASS_IDS)) & (labels.track_id >= 0)
     return labels.select(keep)
-
-
-def _wrap_angle(a: FloatArray) -> FloatArray:
-    return np.asarray((a + math.pi) % (2.0 * math.pi) - math.pi, dtype=np.float64)
 
 
 class OracleFrontend(Frontend):
@@ -182,7 +179,7 @@ class OracleFrontend(Frontend):
         centre[1] += params.lateral_rel_sd * abs(z) * e_y
         dims = np.array([hh, ww, ll]) * np.exp(params.size_rel_sd * tn.size[i])
         yaw = ry + math.radians(params.yaw_sd_deg) * tn.yaw[i] + (math.pi if tn.flip[i] else 0.0)
-        yaw = float(_wrap_angle(np.asarray(yaw)))
+        yaw = float(wrap_angle(yaw))
         bottom = centre + np.array([0.0, dims[0] / 2.0, 0.0])
         return np.array([*bottom, *dims, yaw], dtype=np.float64)
 
