@@ -82,7 +82,7 @@ def main() -> None:
             out = system.step(frame)
             step_s.append(time.perf_counter() - t0)
             states[out.tracking_state] = states.get(out.tracking_state, 0) + 1
-            last_object_points = getattr(out, "num_object_points", 0)
+            last_object_points = out.num_object_points
             if (i + 1) % args.block == 0 or i + 1 == n:
                 ms = np.asarray(step_s) * 1000.0
                 rss = resident_mib()

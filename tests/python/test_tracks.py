@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import motslam.sim
-from motslam import _core
 from motslam.data import read_tracking_labels
 from motslam.eval import evaluate_results
 from motslam.run import run_sequence
@@ -63,10 +62,6 @@ def test_motslam_run_writes_tracks_that_match_the_ground_truth(
     car = metrics["tracking"]["Car"]
     assert car["2d"]["mota"] > 0.5, car["2d"]
     assert result.metrics is not None
-    if not hasattr(_core.TrackedObject, "T_wo"):
-        assert set(car) == {"2d"}
-        assert any("3D metrics skipped" in note for note in metrics["notes"])
-        return
     assert set(car) == {"2d", "3d"} and has_3d(tracks)
     # measured (20 frames at 621x188, cars 40-110 m away, 5 % depth error): 15 of 80
     # ground-truth boxes matched at 3D IoU 0.25, mean IoU 0.44
