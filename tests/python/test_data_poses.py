@@ -116,7 +116,7 @@ def test_tum_errors(tmp_path: Path) -> None:
 
 
 def test_times_round_trip_and_errors(tmp_path: Path) -> None:
-    times = np.array([0.0, 0.103822, 0.207652, 1e-7, 12345.678901234])
+    times = np.array([0.0, 1e-7, 0.103822, 0.207652, 12345.678901234])
     path = tmp_path / "times.txt"
     md.write_times(path, times)
     np.testing.assert_array_equal(md.read_times(path), times)
@@ -128,3 +128,13 @@ def test_times_round_trip_and_errors(tmp_path: Path) -> None:
         md.read_times(path)
     with pytest.raises(ValueError, match="times: expected finite"):
         md.write_times(path, [0.0, np.nan])
+    # System.step needs increasing times: the reader says which line breaks that.
+    for text, line, what in [
+        ("0.0\n0.1\n0.1\n", 3, r"timestamps must increase: 0\.1 follows 0\.1"),
+        ("0.0\n0.2\n\n0.1\n", 4, r"timestamps must increase: 0\.1 follows 0\.2"),
+        ("0.0\nnan\n", 2, "expected a finite timestamp"),
+        ("inf\n", 1, "expected a finite timestamp"),
+    ]:
+        path.write_text(text)
+        with pytest.raises(ValueError, match=rf"times\.txt:{line}: {what}"):
+            md.read_times(path)

@@ -27,6 +27,7 @@ import numpy.typing as npt
 from motslam._core import PinholeCamera
 from motslam.data import Calib, oxts_to_camera_poses, read_calib, read_oxts
 from motslam.data._text import iter_lines, location, parse_floats
+from motslam.data.times import check_next_time
 from motslam.loaders.base import DEFAULT_FRAME_PERIOD, ImageFileLoader, camera_from_K, image_files
 
 CALIB_FILES = ("calib_cam_to_cam.txt", "calib_velo_to_cam.txt", "calib_imu_to_velo.txt")
@@ -68,6 +69,7 @@ def read_raw_calib(folder: str | os.PathLike[str]) -> Calib:
 def read_raw_timestamps(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
     """(N,) seconds since the first line of a raw ``timestamps.txt`` (nanosecond text)."""
     stamps: list[np.datetime64] = []
+    linenos: list[int] = []
     with open(path, encoding="utf-8") as handle:
         for lineno, line in enumerate(handle, start=1):
             text = line.strip()
@@ -75,6 +77,7 @@ def read_raw_timestamps(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]
                 continue
             try:
                 stamps.append(np.datetime64(text.replace(" ", "T"), "ns"))
+                linenos.append(lineno)
             except ValueError:
                 raise ValueError(
                     f"{location(path, lineno)}: expected 'YYYY-MM-DD hh:mm:ss.fffffffff', "
@@ -83,7 +86,10 @@ def read_raw_timestamps(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]
     if not stamps:
         return np.zeros(0)
     ns = np.array([(s - stamps[0]).astype("timedelta64[ns]").astype(np.int64) for s in stamps])
-    return ns.astype(np.float64) * 1e-9
+    times = ns.astype(np.float64) * 1e-9
+    for k in range(1, len(times)):
+        check_next_time(float(times[k]), float(times[k - 1]), path, linenos[k])
+    return times
 
 
 class KittiRawLoader(ImageFileLoader):
