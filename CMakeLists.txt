@@ -10,7 +10,7 @@ endif()
 
 option(MOTSLAM_BUILD_TESTS "Build the C++ unit tests (GoogleTest)" ON)
 option(MOTSLAM_BUILD_PYTHON "Build the pybind11 extension motslam._core" ON)
-option(MOTSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MOTSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (+ float-cast-overflow)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
@@ -20,8 +20,10 @@ find_package(OpenCVModules REQUIRED COMPONENTS core imgproc features2d calib3d i
 
 set(MOTSLAM_WARNINGS -Wall -Wextra -Wpedantic)
 if(MOTSLAM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow is not in "undefined": a NaN or out-of-range double cast to an int
+  # (a pixel, a grid cell) is exactly the bad-input bug this build is for.
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 # The engine: a plain C++ library that knows nothing of Python.
