@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam import _core
+from motslam.geometry import wrap_angle
 
 Array = npt.NDArray[np.float64]
 
@@ -45,11 +46,6 @@ class ObjectLabel:
     occluded: int
     alpha: float
     visible_pixels: int
-
-
-def wrap_angle(a: float) -> float:
-    """``a`` wrapped to [-pi, pi)."""
-    return float((a + math.pi) % (2.0 * math.pi) - math.pi)
 
 
 def box3d_from_pose(T_co: Array, dims: Array) -> Array:
@@ -154,7 +150,7 @@ def label_object(
     if not np.all(np.isfinite(bbox)):
         return None
     x, z = box3d[0], box3d[2]
-    alpha = wrap_angle(box3d[6] - math.atan2(x, z))
+    alpha = float(wrap_angle(box3d[6] - math.atan2(x, z)))
     return ObjectLabel(
         box3d=box3d,
         bbox=bbox,
