@@ -3,13 +3,16 @@
 Usage:
     .venv/bin/python benchmarks/bench_soak.py [--frames 5000] [--block 500]
         [--scenario urban] [--width 621 --height 188] [--mode motslam] [--seq DIR]
+        [--set max_keyframes=60 ...]
 
 A ``--scenario`` sequence of ``--frames`` frames is rendered into a temporary folder (or
 ``--seq`` is read), and ``motslam.System`` runs over it with the oracle front-end. Every
 ``--block`` frames it prints the median and 95th percentile of the step time, the resident set
 size (``/proc/self/statm``), and the map's keyframes, points and object points. The last line
 compares the last block with the first: both ratios must stay near 1 for a bounded system (map
-and keyframe culling; objects erased after ``delta`` frames free their points).
+and keyframe culling; objects erased after ``delta`` frames free their points). An exploring
+camera's map grows with the distance driven unless ``--set max_keyframes=N`` bounds it.
+``--set`` changes a ``Config`` field (``name=value``: true/false, an integer or a float).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 
 from motslam import _core
 from motslam.data import Sequence
+from motslam.eval import evaluate_trajectory
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
 from motslam.system import System
@@ -34,6 +38,24 @@ def resident_mib() -> float:
     with open("/proc/self/statm", encoding="ascii") as f:
         pages = int(f.read().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def parse_setting(item: str) -> tuple[str, bool | int | float]:
+    """``name=value`` with a value ``true``/``false``, an integer or a float."""
+    name, sep, text = item.partition("=")
+    if not sep or not name:
+        raise SystemExit(f"--set: expected name=value, got {item!r}")
+    if text.lower() in ("true", "false"):
+        return name, text.lower() == "true"
+    try:
+        return name, int(text)
+    except ValueError:
+        try:
+            return name, float(text)
+        except ValueError:
+            raise SystemExit(
+                f"--set {name}: expected true/false or a number, got {text!r}"
+            ) from None
 
 
 def main() -> None:
@@ -47,7 +69,9 @@ def main() -> None:
     parser.add_argument("--height", type=int, default=188)
     parser.add_argument("--mode", default="motslam", choices=["motslam", "rgbd", "mono"])
     parser.add_argument("--seq", type=Path, default=None)
+    parser.add_argument("--set", dest="settings", action="append", default=[], metavar="K=V")
     args = parser.parse_args()
+    settings = [parse_setting(item) for item in args.settings]
 
     with tempfile.TemporaryDirectory() as tmp:
         root = args.seq
@@ -65,8 +89,16 @@ def main() -> None:
         seq = Sequence(root)
         n = min(args.frames, len(seq))
         frontend = OracleFrontend(seq, seed=args.seed)
-        system = System(_core.Config(camera=seq.camera, mode=args.mode))
-        print(f"{root}: {n} frames {seq.image_size[0]}x{seq.image_size[1]}, mode {args.mode}")
+        config = _core.Config(camera=seq.camera, mode=args.mode)
+        for name, value in settings:
+            if not hasattr(config, name):
+                raise SystemExit(f"--set: Config has no field {name!r}")
+            setattr(config, name, value)
+        system = System(config)
+        print(
+            f"{root}: {n} frames {seq.image_size[0]}x{seq.image_size[1]}, mode {args.mode}, "
+            f"settings {dict(settings) or 'defaults'}"
+        )
         print(
             "| frames | step median (ms) | step p95 (ms) | RSS (MiB) | keyframes | points "
             "| object points | states |"
@@ -99,6 +131,18 @@ def main() -> None:
             print(
                 f"last / first block: step median {t_last / t_first:.2f}x, "
                 f"RSS {m_last / m_first:.2f}x ({m_first:.0f} -> {m_last:.0f} MiB)"
+            )
+        if len(rows) >= 3:
+            # From the end of the second block on (the first one builds the map from nothing).
+            growth = (rows[-1][1] - rows[1][1]) / ((len(rows) - 2) * args.block) * 1000.0
+            print(f"RSS growth after the second block: {growth:.1f} MiB per 1000 frames")
+        if seq.poses is not None:
+            times, poses = system.trajectory()
+            ape = evaluate_trajectory(times, poses, seq.times[:n], seq.poses[:n])
+            print(
+                f"camera APE over the run: SE3 {ape['se3']['ape_rmse_percent']:.2f} % / "
+                f"Sim3 {ape['sim3']['ape_rmse_percent']:.2f} % of path "
+                f"({len(times)} of {n} frames with a pose)"
             )
 
 

@@ -26,11 +26,18 @@ class Car): KITTI AP_bv and AP_3D (IoU 0.25, Easy / Moderate / Hard, devkit samp
 MOT (IoU 0.25) and 2D CLEAR MOT (IoU 0.5); the camera APE (Sim(3) and SE(3) aligned, % of the
 path) is scored with :func:`motslam.eval.evaluate_trajectory`. ``--ablation`` runs each input
 three times: object BA off, object BA (the paper), object BA with the detection and smoothness
-priors. ``--depth gt`` feeds the exact depth instead of the BTS-like one, which separates the
-object engine's own error from the depth network's. Rendered inputs are cached in
-``--workdir``. Tables are markdown; ``--json`` writes every figure. The last tables give, per
-run, the system's rows by ``pose_source`` with their median centre error (m, against the
-matched ground truth), and the object-BA time per keyframe when the engine reports it.
+priors, and the paper's object BA reporting its points' poses unfused (``object_output_fusion``
+off: the system before the output fusion); ``--variants`` picks some of them. Beside the raw
+input detections, the ablation gives the same raw boxes on the system's rows only
+(:func:`motslam.eval.objects.detections_on_rows`: the system reports confirmed tracks, not a
+track's first detection nor lone false positives), which separates the boxes' quality from the
+rows reported. ``Config.object_detection_depth_sigma`` is set per front-end
+(:data:`DETECTION_DEPTH_SIGMA`). ``--depth gt`` feeds the exact depth instead of the BTS-like
+one, which separates the object engine's own error from the depth network's. Rendered inputs
+are cached in ``--workdir``. Tables are markdown; ``--json`` writes every figure. The last
+tables give, per run, the system's rows by ``pose_source`` with their median centre error (m,
+against the matched ground truth), and the object-BA time per keyframe when the engine
+reports it.
 """
 
 from __future__ import annotations
@@ -51,7 +58,13 @@ import motslam.sim
 from motslam import _core
 from motslam.data import Sequence, TrackingLabels
 from motslam.eval import evaluate_trajectory
-from motslam.eval.objects import ObjectBoxLog, centre_errors, frames_of, score_objects
+from motslam.eval.objects import (
+    ObjectBoxLog,
+    centre_errors,
+    detections_on_rows,
+    frames_of,
+    score_objects,
+)
 from motslam.eval.results import write_metrics_json
 from motslam.frontends import Frontend, OracleFrontend, OracleNoise, PrecomputedFrontend
 from motslam.system import System
@@ -72,7 +85,16 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "object_ba_detection_prior": True,
         "object_ba_smoothness_prior": True,
     },
+    # The paper's object BA reporting the points' poses as they are: the system before the
+    # output fusion (Config.object_output_fusion), for the side-by-side.
+    "object BA (paper), unfused": {"object_ba": True, "object_output_fusion": False},
 }
+#: Config.object_detection_depth_sigma per front-end: the sd of a 3D detection's centre along
+#: its ray as a fraction of the range. The oracle's is the monocular level it is made with
+#: (Box3DNoise, 5 %); PointRCNN's LiDAR boxes were measured on replay 0000 (not a reported
+#: sequence): median centre error 0.34 m, 1.75 % of the range (70 boxes), i.e. an sd along
+#: the ray of about 2 %.
+DETECTION_DEPTH_SIGMA = {"oracle": 0.05, "pointrcnn": 0.02}
 DEFAULT_VARIANT = "object BA (paper)"
 CLASS = "Car"
 
@@ -131,9 +153,12 @@ def make_frontend(seq: Sequence, detector: str, seed: int, depth: str = "oracle"
     )
 
 
-def make_config(seq: Sequence, variant: str) -> _core.Config:
-    """``motslam`` mode with the variant's object-BA settings."""
+def make_config(seq: Sequence, variant: str, detector: str = "oracle") -> _core.Config:
+    """``motslam`` mode with the variant's object-BA settings and the front-end's 3D box
+    uncertainty (:data:`DETECTION_DEPTH_SIGMA`)."""
     cfg = _core.Config(camera=seq.camera, mode="motslam")
+    if hasattr(cfg, "object_detection_depth_sigma"):
+        cfg.object_detection_depth_sigma = DETECTION_DEPTH_SIGMA[detector]
     for key, value in VARIANTS[variant].items():
         if not hasattr(cfg, key):
             if variant == DEFAULT_VARIANT:  # the paper's setting is the engine's default
@@ -161,7 +186,7 @@ def run_one(
 ) -> Run:
     """Run the system over ``seq`` with one front-end and variant, collecting the boxes."""
     frontend = make_frontend(seq, detector, seed, depth)
-    system = System(make_config(seq, variant))
+    system = System(make_config(seq, variant, detector))
     log = ObjectBoxLog()
     step_s: list[float] = []
     object_ba: list[tuple[int, float]] = []
@@ -375,6 +400,15 @@ def main(argv: SequenceABC[str] | None = None) -> int:
         help="object BA off / on / on with priors, on every input",
     )
     p.add_argument(
+        "--variants",
+        nargs="+",
+        default=None,
+        choices=list(VARIANTS),
+        metavar="VARIANT",
+        help="run only these variants (implies the ablation tables); one of: "
+        + "; ".join(VARIANTS),
+    )
+    p.add_argument(
         "--depth",
         default="oracle",
         choices=("oracle", "gt"),
@@ -396,6 +430,9 @@ def main(argv: SequenceABC[str] | None = None) -> int:
     if not inputs:
         p.error("give --scenarios or --replay")
     variants = list(VARIANTS) if args.ablation else [DEFAULT_VARIANT]
+    if args.variants:
+        variants = list(args.variants)
+        args.ablation = True
     args.workdir.mkdir(parents=True, exist_ok=True)
 
     runs: list[Run] = []
@@ -427,6 +464,12 @@ def main(argv: SequenceABC[str] | None = None) -> int:
                 first = mine[0]
                 pair = {name: (first.gt, first.detections)}
                 lines.append(score_row("(input)", "raw detections", pair))
+                # the same raw boxes on the default variant's rows only
+                paper = next((r for r in mine if r.variant == DEFAULT_VARIANT), first)
+                on_rows = detections_on_rows(paper.system, paper.detections)
+                lines.append(
+                    score_row("(input)", "raw, system's rows", {name: (first.gt, on_rows)})
+                )
                 print("\n".join(lines) + "\n")
     else:
         print("\n".join(object_table(runs, "input")) + "\n")

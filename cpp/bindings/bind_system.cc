@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "bindings.h"
 #include "motslam/config.h"
 #include "motslam/system.h"
+#include "motslam/system_archive.h"
 #include "numpy_views.h"
 
 namespace motslam::bindings {
@@ -238,6 +240,16 @@ py::array_t<std::int64_t> ids_array(const std::vector<long>& ids) {
 }  // namespace
 
 void BindSystem(py::module_& m) {
+  // Save / load: a file that cannot be opened becomes the OSError of its errno
+  // (FileNotFoundError, PermissionError, ...); malformed content is a ValueError.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const ArchiveIoError& e) {
+      errno = e.error_number() != 0 ? e.error_number() : EIO;
+      PyErr_SetFromErrnoWithFilename(PyExc_OSError, e.path().c_str());
+    }
+  });
   m.def(
       "set_num_threads", [](int n) { cv::setNumThreads(n); }, py::arg("n"),
       "Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own "
@@ -328,6 +340,9 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
       .def_readwrite("cull_found_ratio", &Config::cull_found_ratio)
       .def_readwrite("cull_min_observations", &Config::cull_min_observations)
       .def_readwrite("keyframe_redundancy", &Config::keyframe_redundancy)
+      .def_readwrite("max_keyframes", &Config::max_keyframes,
+                     "Bounded map: most keyframes kept, the oldest outside the local window "
+                     "erased first (0: unlimited; else >= max_local_keyframes_ba).")
       .def_readwrite("prior_check_ratio", &Config::prior_check_ratio,
                      "Motion-model inliers below this fraction of the last frame's trigger the "
                      "prior check (<= 0: off).")
@@ -388,6 +403,12 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                      "Sigma (m) of the smoothness prior's translation.")
       .def_readwrite("object_smoothness_sigma_rotation", &Config::object_smoothness_sigma_rotation,
                      "Sigma (rad) of the smoothness prior's rotation.")
+      .def_readwrite("object_output_fusion", &Config::object_output_fusion,
+                     "Report a point-posed object's centre fused with the frame's 3D detection "
+                     "by their uncertainties (the points' pose otherwise).")
+      .def_readwrite("object_detection_depth_sigma", &Config::object_detection_depth_sigma,
+                     "Sd of a 3D detection's centre along the ray, fraction of its range "
+                     "(0.05 monocular, about 0.02 LiDAR).")
       .def_readwrite("static_object_max_speed", &Config::static_object_max_speed,
                      "motslam mode: an object whose world centre moves slower than "
                      "max(this, static_object_speed_ratio * camera speed) (m/s) over the "
@@ -508,6 +529,7 @@ while the engine runs. Raises ValueError naming the field for bad input (state u
              d["triangulated_points"] = st.triangulated_points;
              d["fused_points"] = st.fused_points;
              d["culled_keyframes"] = st.culled_keyframes;
+             d["bounded_keyframes"] = st.bounded_keyframes;
              d["ba_seconds"] = st.ba_seconds;
              d["object_ba_objects"] = st.object_ba_objects;
              d["object_ba_object_poses"] = st.object_ba_object_poses;
@@ -517,6 +539,31 @@ while the engine runs. Raises ValueError naming the field for bad input (state u
              return d;
            },
            "What the last keyframe's local mapping did (counts, BA seconds).")
+      .def(
+          "save",
+          [](const System& s, const std::string& path) {
+            py::gil_scoped_release release;
+            SystemArchive::save(s, path);
+          },
+          py::arg("path"),
+          "Writes the whole state (config, map, tracking, objects, trajectory) to `path` in "
+          "the versioned motslam format (through a temporary file renamed over `path`); safe "
+          "between steps from any thread. OSError when it cannot be written.")
+      .def_static(
+          "load",
+          [](const std::string& path) {
+            py::gil_scoped_release release;
+            return SystemArchive::load(path);
+          },
+          py::arg("path"),
+          "A new System from a file written by save(): it continues exactly as the saved one "
+          "would have. ValueError naming the file and the fault (not a motslam map file, a "
+          "format version this build does not read, truncated, checksum mismatch); OSError "
+          "(FileNotFoundError, ...) when it cannot be read.")
+      .def(
+          "last_timestamp",
+          [](const System& s) { return SystemArchive::last_timestamp(s); },
+          "Timestamp of the last frame stepped, or None before the first.")
       .def_property_readonly("config", &System::config)
       .def_property_readonly("num_map_points", [](const System& s) { return s.map().num_points(); })
       .def_property_readonly("num_keyframes",

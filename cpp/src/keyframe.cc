@@ -1,6 +1,8 @@
 #include "motslam/keyframe.h"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "motslam/map_point.h"
@@ -25,10 +27,22 @@ std::vector<long> KeyFrame::best_covisibles(int n) const {
   return out;
 }
 
+void KeyFrame::release_features() {
+  if (!frame_) return;
+  T_cw_ = frame_->T_cw();
+  frame_.reset();
+}
+
+void KeyFrame::throw_released() const {
+  throw std::logic_error("keyframe " + std::to_string(id_) +
+                         ": its features were released (the keyframe left the map)");
+}
+
 int KeyFrame::num_tracked_points(int min_observations) const {
+  if (!frame_) return 0;
   int n = 0;
-  for (int i = 0; i < frame_.size(); ++i) {
-    const auto& mp = frame_.map_point(i);
+  for (int i = 0; i < frame_->size(); ++i) {
+    const auto& mp = frame_->map_point(i);
     if (mp && !mp->bad() && mp->num_observations() >= min_observations) ++n;
   }
   return n;

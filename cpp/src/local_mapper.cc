@@ -7,6 +7,8 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include <Eigen/LU>
@@ -24,7 +26,15 @@
 namespace motslam {
 
 LocalMapper::LocalMapper(const Config& config, Map& map, ObjectMap* objects)
-    : config_(config), map_(map), objects_(objects) {}
+    : config_(config), map_(map), objects_(objects) {
+  if (config.max_keyframes != 0 &&
+      (config.max_keyframes < 0 || config.max_keyframes < config.max_local_keyframes_ba)) {
+    throw std::invalid_argument(
+        "max_keyframes: expected 0 (unlimited) or an integer >= max_local_keyframes_ba (" +
+        std::to_string(config.max_local_keyframes_ba) + "), got " +
+        std::to_string(config.max_keyframes));
+  }
+}
 
 void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {
   stats_ = LocalMappingStats();
@@ -34,6 +44,7 @@ void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {
   if (config_.fuse_points) search_in_neighbours(*kf);
   local_bundle_adjustment(*kf);
   cull_keyframes(*kf);
+  bound_keyframes(*kf);
 }
 
 void LocalMapper::process_new_keyframe(KeyFrame& kf) {
@@ -489,6 +500,12 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// ORB-SLAM's KeyFrameCulling over the new keyframe's covisible keyframes (ORB-SLAM2's count:
+// a point is redundant when at least 3 other keyframes see it at the same or a finer scale;
+// ORB-SLAM3 asks for more than 3). In forward motion it seldom fires, as in ORB-SLAM: a close
+// point is seen by few keyframes, and the newer ones see it at a coarser scale (urban, 60
+// frames at 1242x375: 17 % of a candidate's close points redundant on average, 52 % at most;
+// with fuse_points 22 % and 62 %), so it cannot bound an exploring map: max_keyframes does.
 void LocalMapper::cull_keyframes(KeyFrame& kf) {
   const long origin = map_.keyframes().begin()->first;
   const bool depth_points = config_.mode != Mode::kMono;
@@ -521,6 +538,27 @@ void LocalMapper::cull_keyframes(KeyFrame& kf) {
     }
   }
   if (stats_.culled_keyframes > 0) map_.update_covisibility(kf);
+}
+
+void LocalMapper::bound_keyframes(KeyFrame& kf) {
+  const int bound = config_.max_keyframes;
+  if (bound <= 0 || map_.num_keyframes() <= bound) return;
+  // The local BA's window stays: kf (the tracker's reference keyframe, made from its last
+  // frame, so it holds every point that frame tracks) and its best covisible keyframes.
+  std::set<long> window{kf.id()};
+  for (long id : kf.best_covisibles(config_.max_local_keyframes_ba - 1)) window.insert(id);
+  std::vector<std::shared_ptr<KeyFrame>> oldest;
+  const int excess = map_.num_keyframes() - bound;
+  for (const auto& [id, k] : map_.keyframes()) {  // id order: the oldest first
+    if (static_cast<int>(oldest.size()) >= excess) break;
+    if (!window.count(id)) oldest.push_back(k);
+  }
+  for (const auto& k : oldest) {
+    map_.erase_keyframe(k);
+    if (objects_) objects_->erase_keyframe(k->id());
+    ++stats_.bounded_keyframes;
+  }
+  if (!oldest.empty()) map_.update_covisibility(kf);
 }
 
 }  // namespace motslam

@@ -62,16 +62,19 @@ void Map::erase_keyframe(const std::shared_ptr<KeyFrame>& kf) {
   kf->clear_covisibility();
   keyframes_.erase(kf->id());
   // Observations go after the keyframe left the map, so erase_observation does not touch its
-  // associations: the culled keyframe keeps its last state for the trajectory.
+  // associations; then its features go (only its pose is read again, by the trajectory), and
+  // with them its references to the points, so that points it alone observed are freed.
   for (int i = 0; i < kf->frame().size(); ++i) {
     const auto mp = kf->frame().map_point(i);
     if (mp && !mp->bad()) erase_observation(mp, kf->id());
   }
+  kf->release_features();
 }
 
 void Map::reset() {
   for (const auto& [id, mp] : points_) mp->set_bad();
   points_.clear();
+  for (const auto& [id, kf] : keyframes_) kf->release_features();
   keyframes_.clear();
 }
 

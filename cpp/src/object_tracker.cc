@@ -26,6 +26,20 @@ constexpr double kDefaultDt = 0.1;
 // timestamps a car's old velocity says nothing, and velocity * dt could overflow SE3::exp.
 constexpr double kMaxPredictionDt = 2.0;
 
+// The output fusion's uncertainties (fuse_detection_centre), measured on the oracle inputs
+// of seed 0 (the points' error per range bucket against the detections'): a detection's centre
+// error across the ray is a fifth of the one along it (the oracle's is smaller, 0.0042 of the
+// range, but the floor takes over below 12 m), at least kMinDetectionSigma; the points' sd is
+// (kPointsSigma + kPointsSigmaRange * range) at kPointsSigmaCount inliers, growing as
+// 1 / sqrt(inliers).
+constexpr double kDetectionLateralRatio = 0.2;
+constexpr double kMinDetectionSigma = 0.05;
+constexpr double kPointsSigma = 0.3;
+constexpr double kPointsSigmaRange = 0.03;
+constexpr double kPointsSigmaCount = 50.0;
+/// The points' sd of a pose refined by the object BA, relative to a tracked one.
+constexpr double kOptimizedSigmaScale = 0.5;
+
 bool measured(ObjectPoseSource s) {
   return s == ObjectPoseSource::kDetection || s == ObjectPoseSource::kPoints ||
          s == ObjectPoseSource::kOptimized;
@@ -81,6 +95,29 @@ std::vector<bool> smooth_depth_flags(const Frame& frame, const cv::Mat& depth, i
   return out;
 }
 
+SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_wo_detection,
+                          const Eigen::Vector3d& camera_w, double depth_sigma,
+                          double points_sigma_scale) {
+  const Eigen::Vector3d c_p = T_wo_points.translation();
+  const Eigen::Vector3d c_d = T_wo_detection.translation();
+  const Eigen::Vector3d ray_w = c_d - camera_w;
+  const double range = ray_w.norm();
+  if (!(range > 0.0) || !(depth_sigma > 0.0) || !(points_sigma_scale > 0.0)) return T_wo_points;
+  const Eigen::Vector3d u = ray_w / range;
+  const double s_along = std::max(depth_sigma * range, kMinDetectionSigma);
+  const double s_across =
+      std::max(depth_sigma * kDetectionLateralRatio * range, kMinDetectionSigma);
+  const Eigen::Matrix3d uu = u * u.transpose();
+  // Information matrices: the detection's, anisotropic about the ray; the points', isotropic.
+  const Eigen::Matrix3d W_d =
+      uu / (s_along * s_along) + (Eigen::Matrix3d::Identity() - uu) / (s_across * s_across);
+  const double s_p = points_sigma_scale * (kPointsSigma + kPointsSigmaRange * range) *
+                     std::sqrt(kPointsSigmaCount / std::max(1, num_points));
+  const Eigen::Matrix3d W_p = Eigen::Matrix3d::Identity() / (s_p * s_p);
+  const Eigen::Vector3d c = (W_d + W_p).ldlt().solve(W_d * c_d + W_p * c_p);
+  return SE3(T_wo_points.rotation(), c);
+}
+
 ObjectTracker::ObjectTracker(const Config& config, ObjectMap& objects)
     : config_(config), objects_(objects), optimizer_(config.camera, object_pose_options(config)) {}
 
@@ -116,6 +153,25 @@ void ObjectTracker::track(const Frame& frame, const cv::Mat& depth,
     ObjectState* object = objects_.find(m.track_id);
     if (!object) object = &objects_.add_object(m.track_id, m.label);
     update_object(*object, m, frame);
+  }
+}
+
+void ObjectTracker::fuse_outputs(const SE3& T_cw) {
+  const SE3 T_wc = T_cw.inverse();
+  for (auto& [track_id, r] : results_) {
+    r.T_wo_output.reset();
+    if (!config_.object_output_fusion || !r.T_co_detection) continue;
+    const ObjectState* object = objects_.find(track_id);
+    if (!object || !object->has_pose || object->frame_id != frame_id_) continue;
+    if (object->source != ObjectPoseSource::kPoints &&
+        object->source != ObjectPoseSource::kOptimized) {
+      continue;
+    }
+    const double scale =
+        object->source == ObjectPoseSource::kOptimized ? kOptimizedSigmaScale : 1.0;
+    r.T_wo_output = fuse_detection_centre(object->T_wo, object->num_tracked_points,
+                                          T_wc * *r.T_co_detection, T_wc.translation(),
+                                          config_.object_detection_depth_sigma, scale);
   }
 }
 
@@ -195,6 +251,7 @@ void ObjectTracker::update_object(ObjectState& object, const ObjectMeasurement& 
       T_wo_det = T_wo_det * SE3(rot_y(M_PI), Eigen::Vector3d::Zero());
     }
     result.T_wo_detection = T_wo_det;
+    result.T_co_detection = T_cw * T_wo_det;
     object.measured_dims.push_back(box.dims());
     object.dims = median_dims(object.measured_dims);
   }

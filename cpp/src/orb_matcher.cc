@@ -84,14 +84,18 @@ KeypointGrid::KeypointGrid(const std::vector<cv::KeyPoint>& keypoints, int width
   }
 }
 
+// Clamped before the cast: a double beyond int's range (a huge or infinite coordinate) cast to
+// int is undefined, and gave a negative cell on x86.
 int KeypointGrid::cell_col(double u) const {
   if (!(u >= 0.0)) return 0;  // also NaN
-  return std::min(cols_ - 1, static_cast<int>(u / cell_w_));
+  const double c = u / cell_w_;
+  return c >= cols_ - 1 ? cols_ - 1 : static_cast<int>(c);
 }
 
 int KeypointGrid::cell_row(double v) const {
   if (!(v >= 0.0)) return 0;
-  return std::min(rows_ - 1, static_cast<int>(v / cell_h_));
+  const double r = v / cell_h_;
+  return r >= rows_ - 1 ? rows_ - 1 : static_cast<int>(r);
 }
 
 std::vector<int> KeypointGrid::in_radius(double u, double v, double radius, int min_octave,

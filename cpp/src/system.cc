@@ -133,6 +133,10 @@ StepResult System::step(const FrameInput& input) {
         tr.state != TrackingState::kLost) {
       update_static_objects(frame, measurements);
     }
+    // The reported poses, with the frame's final camera pose (a keyframe's moved in its BA).
+    if (tr.state != TrackingState::kInitializing) {
+      object_tracker_->fuse_outputs(tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw());
+    }
     fill_object_states(out);
   }
 
@@ -170,6 +174,13 @@ void System::fill_object_states(StepResult& out) const {
     if (!o) continue;
     t.has_pose = o->has_pose;
     if (o->has_pose) t.T_wo = o->T_wo;
+    // Fused with this frame's detection (ObjectTracker::fuse_outputs), when it was.
+    if (o->has_pose && o->frame_id == object_tracker_->last_frame_id()) {
+      const auto it = object_tracker_->last_results().find(t.track_id);
+      if (it != object_tracker_->last_results().end() && it->second.T_wo_output) {
+        t.T_wo = *it->second.T_wo_output;
+      }
+    }
     t.dims = o->dims;
     t.velocity = o->has_pose ? o->linear_velocity_w() : Eigen::Vector3d::Zero();
     t.pose_source = o->source;

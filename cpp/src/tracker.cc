@@ -33,6 +33,21 @@ namespace {
 
 bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
 
+// depth_agreement over the label-0 (true background) inliers alone.
+DepthAgreement background_depth_agreement(const Frame& frame, double tolerance) {
+  DepthAgreement a;
+  for (int i = 0; i < frame.size(); ++i) {
+    const auto& mp = frame.map_point(i);
+    if (!usable(mp) || frame.label(i) != 0) continue;
+    ++a.inliers;
+    if (!frame.has_depth(i)) continue;
+    ++a.with_depth;
+    const double z = (frame.T_cw() * mp->p_w()).z();
+    if (std::abs(z - frame.depth(i)) > tolerance * frame.depth(i)) ++a.inconsistent;
+  }
+  return a;
+}
+
 }  // namespace
 
 Tracker::Tracker(const Config& config, Map& map)
@@ -122,7 +137,7 @@ TrackResult Tracker::track(Frame& frame) {
   }
   has_velocity_ = true;
   lost_frames_ = 0;
-  last_inliers_ = inliers_;
+  last_inliers_ = background_inliers(frame);
   if (need_keyframe(frame)) result.new_keyframe = create_keyframe(frame);
   result.num_tracked = inliers_;
   last_frame_ = frame;
@@ -404,19 +419,33 @@ int Tracker::search_last_frame(Frame& frame, double radius) {
   return static_cast<int>(matches.size());
 }
 
+int Tracker::background_inliers(const Frame& frame) const {
+  int n = 0;
+  for (int i = 0; i < frame.size(); ++i) {
+    const auto& mp = frame.map_point(i);
+    if (usable(mp) && mp->num_observations() > 0 && frame.label(i) == 0) ++n;
+  }
+  return n;
+}
+
+// The check and the ranking look at the label-0 keypoints alone: along a row of identical
+// parked cars (static objects, which do vote in the pose) a wrong motion prior finds a pose one
+// car further on that the cars explain well and the true background does not. Without static
+// objects every inlier is label 0 and these are the plain inlier counts.
 bool Tracker::prior_suspicious(const Frame& frame) const {
   if (config_.prior_check_ratio <= 0.0) return false;
-  if (inliers_ < config_.prior_check_ratio * last_inliers_) return true;
+  if (background_inliers(frame) < config_.prior_check_ratio * last_inliers_) return true;
   if (!uses_depth()) return false;
-  const DepthAgreement a = depth_agreement(frame, config_.depth_check_tolerance);
+  const DepthAgreement a = background_depth_agreement(frame, config_.depth_check_tolerance);
   return a.with_depth >= config_.min_pose_inliers &&
          a.inconsistent_fraction() > config_.depth_check_max_fraction;
 }
 
 int Tracker::prior_score(const Frame& frame) const {
-  if (!uses_depth()) return inliers_;
-  const DepthAgreement a = depth_agreement(frame, config_.depth_check_tolerance);
-  return inliers_ - 2 * a.inconsistent;
+  const int n = background_inliers(frame);
+  if (!uses_depth()) return n;
+  const DepthAgreement a = background_depth_agreement(frame, config_.depth_check_tolerance);
+  return n - 2 * a.inconsistent;
 }
 
 bool Tracker::track_motion_model(Frame& frame, const SE3& prior) {

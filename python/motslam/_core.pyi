@@ -719,6 +719,13 @@ class Config:
     @max_fixed_keyframes_ba.setter
     def max_fixed_keyframes_ba(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
+    def max_keyframes(self) -> int:
+        """
+        Bounded map: most keyframes kept, the oldest outside the local window erased first (0: unlimited; else >= max_local_keyframes_ba).
+        """
+    @max_keyframes.setter
+    def max_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
     def max_local_keyframes_ba(self) -> int: ...
     @max_local_keyframes_ba.setter
     def max_local_keyframes_ba(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
@@ -867,12 +874,28 @@ class Config:
         self, arg0: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
+    def object_detection_depth_sigma(self) -> float:
+        """
+        Sd of a 3D detection's centre along the ray, fraction of its range (0.05 monocular, about 0.02 LiDAR).
+        """
+    @object_detection_depth_sigma.setter
+    def object_detection_depth_sigma(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
     def object_min_points_pose(self) -> int:
         """
         Matched foreground points needed for a point-based object pose.
         """
     @object_min_points_pose.setter
     def object_min_points_pose(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def object_output_fusion(self) -> bool:
+        """
+        Report a point-posed object's centre fused with the frame's 3D detection by their uncertainties (the points' pose otherwise).
+        """
+    @object_output_fusion.setter
+    def object_output_fusion(self, arg0: bool) -> None: ...
     @property
     def object_prior_sigma_rotation(self) -> float:
         """
@@ -1162,6 +1185,11 @@ class System:
     The SLAM engine (DESIGN section 3). Synchronous and deterministic: a keyframe's local mapping
     runs inside the step that made it.
     """
+    @staticmethod
+    def load(path: str) -> System:
+        """
+        A new System from a file written by save(): it continues exactly as the saved one would have. ValueError naming the file and the fault (not a motslam map file, a format version this build does not read, truncated, checksum mismatch); OSError (FileNotFoundError, ...) when it cannot be read.
+        """
     def __init__(self, config: Config) -> None: ...
     def keyframe_frame_ids(self) -> numpy.typing.NDArray[numpy.int64]:
         """
@@ -1175,9 +1203,17 @@ class System:
         """
         What the last keyframe's local mapping did (counts, BA seconds).
         """
+    def last_timestamp(self) -> float | None:
+        """
+        Timestamp of the last frame stepped, or None before the first.
+        """
     def map_points(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         (M, 3) world positions of the map points.
+        """
+    def save(self, path: str) -> None:
+        """
+        Writes the whole state (config, map, tracking, objects, trajectory) to `path` in the versioned motslam format (through a temporary file renamed over `path`); safe between steps from any thread. OSError when it cannot be written.
         """
     def step(
         self,

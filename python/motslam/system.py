@@ -7,6 +7,8 @@ training loops (torch CPU tensors go through ``numpy()``).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import numpy.typing as npt
 
@@ -27,6 +29,9 @@ class System:
     ``step`` raises ``ValueError`` naming the field of a bad frame and leaves the system as it
     was; tracking loss is reported in ``StepResult.tracking_state``, not raised. Timestamps
     must increase strictly from one accepted frame to the next.
+
+    :meth:`save` writes the whole state to a file and :meth:`load` makes a system from one
+    that continues exactly as the saved system would have.
     """
 
     def __init__(self, config: _core.Config) -> None:
@@ -66,6 +71,33 @@ class System:
         )
         self._last_timestamp = timestamp
         return out
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the whole state (settings, map, tracking, objects, trajectory) to ``path``.
+
+        The file is the versioned motslam format (a checksum guards it); it is written to a
+        temporary file first and renamed over ``path``, so an interrupted save leaves no
+        half-written file. Safe between steps from any thread (a running step is waited for).
+        Raises ``OSError`` when the file cannot be written.
+        """
+        self._engine.save(os.fspath(path))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> System:
+        """A new system from a file written by :meth:`save`.
+
+        Stepping it gives the outputs the saved system would have given had it never stopped
+        (the increasing-timestamp check included). Raises ``FileNotFoundError`` (an
+        ``OSError``) when the file cannot be read, and ``ValueError`` naming the file for one
+        that is not a motslam map file, has a newer format version, is truncated or corrupt;
+        nothing is half-loaded: the caller's systems are untouched.
+        """
+        engine = _core.System.load(os.fspath(path))
+        validate_config(engine.config)
+        system = cls.__new__(cls)
+        system._engine = engine
+        system._last_timestamp = engine.last_timestamp()
+        return system
 
     def trajectory(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """``(timestamps (N,), T_wc (N, 4, 4))`` of every tracked frame, refined by the BA."""

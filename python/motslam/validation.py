@@ -437,6 +437,7 @@ CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
     "cull_found_ratio": (_unit, "a ratio in [0, 1]"),
     "cull_min_observations": (_at_least(0), "an integer >= 0"),
     "keyframe_redundancy": (_ratio, "a ratio in (0, 1]"),
+    "max_keyframes": (_at_least(0), "0 (unlimited) or an integer >= max_local_keyframes_ba"),
     "keyframe_min_frames": (_at_least(0), "an integer >= 0"),
     "keyframe_min_frames_mono": (_at_least(0), "an integer >= 0"),
     "keyframe_urgent_ratio_mono": (_unit, "a fraction in [0, 1]"),
@@ -467,6 +468,7 @@ CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
     "object_prior_sigma_rotation": (_positive, "a number > 0 (rad)"),
     "object_smoothness_sigma_translation": (_positive, "a number > 0 (m)"),
     "object_smoothness_sigma_rotation": (_positive, "a number > 0 (rad)"),
+    "object_detection_depth_sigma": (_positive, "a number > 0 (fraction of the range)"),
     "static_object_max_speed": (
         _any_finite,
         "a finite number (m/s; <= 0 switches static objects off)",

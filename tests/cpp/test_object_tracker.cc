@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -361,6 +362,106 @@ TEST(ObjectTracker, SmoothDepthFlags) {
   EXPECT_TRUE(std::any_of(flags.begin(), flags.end(), [](bool b) { return b; }));
   const std::vector<bool> none = smooth_depth_flags(v.frame, cv::Mat(), 2, 0.1, 0.1, 80.0, false);
   EXPECT_TRUE(std::none_of(none.begin(), none.end(), [](bool b) { return b; }));
+}
+
+}  // namespace
+}  // namespace motslam
+
+namespace motslam {
+namespace {
+
+// The information-weighted centre against Monte Carlo draws of both errors at the modelled
+// levels: fused RMS below both inputs', and the rotation kept from the points.
+TEST(FuseDetectionCentre, BeatsBothInputsAtTheModelledNoise) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Eigen::Vector3d camera_w(1.0, -0.5, 2.0);
+  const SE3 R_only(rot_y(0.4), Eigen::Vector3d::Zero());
+  for (const double range : {8.0, 20.0, 35.0}) {
+    for (const int num_points : {12, 60}) {
+      const Eigen::Vector3d u = Eigen::Vector3d(0.3, 0.05, 1.0).normalized();
+      const Eigen::Vector3d a = u.cross(Eigen::Vector3d::UnitY()).normalized();
+      const Eigen::Vector3d b = u.cross(a);
+      const Eigen::Vector3d truth = camera_w + range * u;
+      const double s_along = std::max(0.05 * range, 0.05);
+      const double s_across = std::max(0.01 * range, 0.05);
+      const double s_p = (0.3 + 0.03 * range) * std::sqrt(50.0 / num_points);
+      double e_det = 0.0, e_pts = 0.0, e_fused = 0.0;
+      const int n = 4000;
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d c_d =
+            truth + s_along * n01(rng) * u + s_across * (n01(rng) * a + n01(rng) * b);
+        const Eigen::Vector3d c_p =
+            truth + s_p * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+        const SE3 fused = fuse_detection_centre(SE3(R_only.rotation(), c_p), num_points,
+                                                SE3(rot_y(1.0), c_d), camera_w, 0.05);
+        ASSERT_TRUE(fused.rotation().isApprox(R_only.rotation(), 1e-12));
+        e_det += (c_d - truth).squaredNorm();
+        e_pts += (c_p - truth).squaredNorm();
+        e_fused += (fused.translation() - truth).squaredNorm();
+      }
+      e_det = std::sqrt(e_det / n);
+      e_pts = std::sqrt(e_pts / n);
+      e_fused = std::sqrt(e_fused / n);
+      // Never worse than the better input; well below it where the two are comparable.
+      const double ratio = std::max(e_det, e_pts) / std::min(e_det, e_pts);
+      EXPECT_LT(e_fused, (ratio < 2.0 ? 0.85 : 0.99) * std::min(e_det, e_pts))
+          << "range " << range << " points " << num_points << ": det " << e_det << " pts "
+          << e_pts << " fused " << e_fused;
+    }
+  }
+}
+
+// Along the ray the detection is weak, across it strong: a detection 2 m deeper but exact
+// across the ray moves a 0.5 m lateral points error nearly all the way back, the depth little.
+TEST(FuseDetectionCentre, TrustsTheDetectionAcrossTheRayMoreThanAlongIt) {
+  const Eigen::Vector3d camera_w = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d truth(0.0, 0.0, 20.0);
+  const SE3 points(Eigen::Matrix3d::Identity(), truth + Eigen::Vector3d(0.5, 0.0, 0.0));
+  const SE3 detection(Eigen::Matrix3d::Identity(), truth + Eigen::Vector3d(0.0, 0.0, 2.0));
+  const Eigen::Vector3d c =
+      fuse_detection_centre(points, 50, detection, camera_w, 0.05).translation();
+  EXPECT_LT(std::abs(c.x()), 0.15);  // lateral: sd 0.2 m (detection) vs 0.9 m (points)
+  EXPECT_GT(c.z() - truth.z(), 0.3);  // along: sd 1.0 m vs 0.9 m, about half way
+  EXPECT_LT(c.z() - truth.z(), 1.3);
+  // Many points: the points win; a zero sigma leaves the points' pose as it is.
+  const Eigen::Vector3d c_many =
+      fuse_detection_centre(points, 5000, detection, camera_w, 0.05).translation();
+  EXPECT_LT((c_many - points.translation()).norm(), 0.15);
+  EXPECT_TRUE(fuse_detection_centre(points, 50, detection, camera_w, 0.0)
+                  .translation()
+                  .isApprox(points.translation()));
+}
+
+// fuse_outputs on a tracked frame: an object posed from its points gets a fused output
+// between its pose and the detection; with object_output_fusion off, none.
+TEST(ObjectTracker, FuseOutputsOnlyForPointPosedObjects) {
+  for (const bool on : {true, false}) {
+    Config c = config();
+    c.object_output_fusion = on;
+    Started s(c);
+    Box3d noisy = true_box(1);
+    noisy.location += Eigen::Vector3d(0.0, 0.0, 0.6);
+    const View v = make_view(1);
+    s.tracker.track(v.frame, v.depth, {detected(noisy)});
+    s.tracker.fuse_outputs(T_cw());
+    const ObjectState& o = *s.map.find(kTrack);
+    ASSERT_EQ(o.source, ObjectPoseSource::kPoints);
+    const ObjectFrameResult& r = s.tracker.last_results().at(kTrack);
+    if (!on) {
+      EXPECT_FALSE(r.T_wo_output.has_value());
+      continue;
+    }
+    ASSERT_TRUE(r.T_wo_output.has_value());
+    const double to_points = translation_error(*r.T_wo_output, o.T_wo);
+    const double to_det = translation_error(*r.T_wo_output, *r.T_wo_detection);
+    const double gap = translation_error(o.T_wo, *r.T_wo_detection);
+    EXPECT_GT(gap, 0.5);
+    EXPECT_NEAR(to_points + to_det, gap, 0.05);  // on the segment between them (along the ray)
+    EXPECT_GT(to_points, 0.05);
+    EXPECT_GT(to_det, 0.05);
+    EXPECT_TRUE(r.T_wo_output->rotation().isApprox(o.T_wo.rotation(), 1e-12));
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <bitset>
 #include <climits>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -106,6 +107,20 @@ TEST(OrbMatcher, GridRadiusQueryEqualsBruteForce) {
   EXPECT_TRUE(grid.in_radius(100, 100, -1.0).empty());
   EXPECT_TRUE(grid.in_radius(NAN, 100, 10.0).empty());
   EXPECT_THROW(KeypointGrid(kps, 0, H), std::invalid_argument);
+}
+
+// Coordinates far beyond int's range (a corrupt keypoint, a query at a huge projection) land
+// in the border cells: the cast to a cell index used to overflow to a negative cell.
+TEST(OrbMatcher, GridClampsHugeCoordinates) {
+  std::vector<cv::KeyPoint> kps(4);
+  kps[0].pt = {1e30f, 10.0f};
+  kps[1].pt = {10.0f, std::numeric_limits<float>::infinity()};
+  kps[2].pt = {-1e30f, -1e30f};
+  kps[3].pt = {50.0f, 40.0f};
+  const KeypointGrid grid(kps, 100, 80);
+  EXPECT_EQ(grid.in_radius(50.0, 40.0, 1.0), std::vector<int>{3});
+  EXPECT_TRUE(grid.in_radius(1e300, 1e300, 1e10).size() <= kps.size());
+  EXPECT_TRUE(grid.in_radius(-1e300, 5.0, 1.0).empty());
 }
 
 // Train side: random descriptors at random positions; queries: noisy copies of some of them

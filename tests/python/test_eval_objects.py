@@ -14,6 +14,7 @@ from motslam.eval.objects import (
     ObjectBoxLog,
     centre_errors,
     detection_rows,
+    detections_on_rows,
     frames_of,
     score_objects,
 )
@@ -108,3 +109,31 @@ def test_detection_rows_keep_what_the_system_saw() -> None:
 def test_score_objects_needs_a_sequence() -> None:
     with pytest.raises(ValueError, match="sequences: expected at least one"):
         score_objects({})
+
+
+def test_detections_on_rows_puts_the_raw_boxes_on_the_systems_rows(seq: Sequence) -> None:
+    """Each system row takes the 3D box of the raw detection carrying its track id in its
+    frame; a row whose track no raw detection carries gets KITTI's 'not given' values."""
+    log = _collect(seq, sd=0.5)
+    system, raw = log.system, log.detections
+    assert len(system) > 0
+    # Move the system's boxes away so a copy is told from a pass-through.
+    system.location[:, 0] += 3.0
+    system.track_id[0] = 999_999  # a track no raw detection has
+    on_rows = detections_on_rows(system, raw)
+    assert len(on_rows) == len(system)
+    assert on_rows.frame.tolist() == system.frame.tolist()
+    assert not on_rows.has_box3d[0] and on_rows.ry[0] == -10
+    key = {
+        (int(f), int(t)): i for i, (f, t) in enumerate(zip(raw.frame, raw.track_id, strict=True))
+    }
+    for i in range(1, len(system)):
+        j = key[(int(system.frame[i]), int(system.track_id[i]))]
+        np.testing.assert_array_equal(on_rows.location[i], raw.location[j])
+        np.testing.assert_array_equal(on_rows.dims[i], raw.dims[j])
+        assert on_rows.ry[i] == raw.ry[j] and on_rows.score[i] == raw.score[j]
+    # The raw boxes on the system's rows score as the raw boxes do (here the same rows).
+    s_rows = score_objects({"s": (_gt(seq), on_rows.select(np.arange(len(on_rows)) > 0))})
+    s_raw = score_objects({"s": (_gt(seq), raw)})
+    assert s_rows["ap_bev"]["moderate"] <= s_raw["ap_bev"]["moderate"] + 1e-9
+    assert s_rows["ap_bev"]["moderate"] > 0.5 * s_raw["ap_bev"]["moderate"]

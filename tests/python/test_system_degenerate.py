@@ -102,9 +102,18 @@ def turn(tmp_path_factory: pytest.TempPathFactory) -> Scene:
     return _scene(tmp_path_factory.mktemp("turn"), "static", 28, _turn_in_place)
 
 
-def _run(scene: Scene, order: list[int], edit: Edit | None = None) -> Run:
-    """Steps the frames ``order`` (indices into the scene) at 10 Hz through motslam.System."""
-    system = motslam.System(_core.Config(camera=scene.seq.camera, mode="motslam"))
+def _run(
+    scene: Scene,
+    order: list[int],
+    edit: Edit | None = None,
+    settings: dict[str, float] | None = None,
+) -> Run:
+    """Steps the frames ``order`` (indices into the scene) at 10 Hz through motslam.System
+    (default Config, but for the ``settings`` given)."""
+    config = _core.Config(camera=scene.seq.camera, mode="motslam")
+    for name, value in (settings or {}).items():
+        setattr(config, name, value)
+    system = motslam.System(config)
     states, poses = [], []
     for k, i in enumerate(order):
         frame = dataclasses.replace(scene.frames[i], timestamp=0.1 * k)
@@ -241,3 +250,17 @@ def test_sudden_large_motion(movers: Scene) -> None:
     # measured: 0.09 m at the jump, 0.14 m at most after
     assert run.position_error[12] < 0.2 and run.position_error.max() < 0.25
     assert run.rotation_error.max() < 0.5, run.rotation_error
+
+
+def test_sudden_large_motion_with_static_objects(movers: Scene) -> None:
+    """The same jump with static objects on (parked cars found static vote in the camera pose).
+    The prior check and the ranking of its hypotheses count label-0 keypoints only, so a pose
+    one identical car further on, well explained by the cars alone, no longer wins."""
+    order = list(range(12)) + list(range(18, 28))
+    run = _run(movers, order, settings={"static_object_max_speed": 0.5})
+    _assert_no_gap(run)
+    assert run.states == ["ok"] * len(order)
+    assert run.position_error[:12].max() < 0.1, run.position_error
+    # measured: 1.60 m at the jump and 1.43-1.60 m after (5.2 m when the check counted every
+    # inlier; 0.09 m with static objects off, which is why they stay off by default)
+    assert run.position_error[12:].max() < 2.5, run.position_error

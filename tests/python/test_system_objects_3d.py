@@ -10,7 +10,7 @@ import pytest
 from motslam import _core
 from motslam.data import Sequence
 from motslam.eval import evaluate_trajectory
-from motslam.eval.objects import ObjectBoxLog, centre_errors
+from motslam.eval.objects import ObjectBoxLog, centre_errors, detections_on_rows
 from motslam.frame import Detections, FrameInput
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
@@ -145,3 +145,40 @@ def test_a_long_gap_in_the_timestamps_keeps_the_objects_finite(seq: Sequence) ->
     for o in posed:
         offset = np.asarray(o.T_wo)[:3, 3] - np.asarray(out.T_wc)[:3, 3]
         assert np.isfinite(offset).all() and np.linalg.norm(offset) < 200.0
+
+
+def test_output_fusion_moves_only_point_posed_boxes(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    """object_output_fusion (on by default) changes the reported centre of objects posed from
+    their points or the object BA, towards the frame's detection; detection-posed boxes, the
+    rotations, the rows and the camera stay as they are without it."""
+    system_off, outs_off, log_off = _run(seq, object_output_fusion=False)
+    system_on, outs_on, log_on = run
+    np.testing.assert_array_equal(system_on.trajectory()[1], system_off.trajectory()[1])
+    moved = 0
+    tracked = 0
+    for a, b in zip(outs_on, outs_off, strict=True):
+        assert [o.track_id for o in a.objects] == [o.track_id for o in b.objects]
+        for on, off in zip(a.objects, b.objects, strict=True):
+            assert on.pose_source == off.pose_source
+            np.testing.assert_allclose(on.T_wo[:3, :3], off.T_wo[:3, :3], atol=1e-12)
+            shift = np.linalg.norm(on.T_wo[:3, 3] - off.T_wo[:3, 3])
+            if on.pose_source in ("points", "optimized"):
+                tracked += 1
+                moved += shift > 1e-4
+            else:
+                assert shift == 0.0
+    assert tracked >= 5 and moved >= 0.8 * tracked
+    # Fused towards the detection: nearer the raw box's centre than the points' pose was.
+    assert seq.labels is not None
+    sel = np.isin(log_on.system.extra["pose_source"], ["points", "optimized"])
+    on_rows = detections_on_rows(log_on.system, log_on.detections)
+    d_on = np.linalg.norm(log_on.system.location[sel] - on_rows.location[sel], axis=1)
+    d_off = np.linalg.norm(log_off.system.location[sel] - on_rows.location[sel], axis=1)
+    assert np.median(d_on) < np.median(d_off)
+    # Median centre error of those rows against the truth, measured on this run (highway, 24
+    # frames, 621x188, seed 0): fused 0.319 m, unfused 0.350 m.
+    e_on = centre_errors(seq.labels, log_on.system)[sel]
+    e_off = centre_errors(seq.labels, log_off.system)[sel]
+    assert np.nanmedian(e_on) < np.nanmedian(e_off) + 0.02

@@ -21,6 +21,7 @@
 namespace motslam {
 
 class BoxKalmanFilter {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   using State = Eigen::Matrix<double, 7, 1>;
   using Covariance = Eigen::Matrix<double, 7, 7>;

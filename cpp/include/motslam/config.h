@@ -11,11 +11,12 @@
 
 namespace motslam {
 
-/// How points are made. kMotslam (default) and kRgbd take the first map from the depth map;
-/// kRgbd also makes every later point from depth (the paper's "ORB-SLAM3 RGB-D with estimated
-/// depth" baseline). kMono ignores depth and initialises from two views. kMotslam, like ORB-SLAM
-/// RGB-D, lifts the close keypoints of each new keyframe from depth and triangulates the others
-/// with its covisible keyframes in the local mapper; kMono triangulates every new point.
+/// How points are made. kMotslam (default) and kRgbd take the first map from the depth map and
+/// lift the close keypoints of each new keyframe from depth (within close_depth, at least 100,
+/// as ORB-SLAM3 RGB-D); kMotslam also triangulates the others with its covisible keyframes in
+/// the local mapper, kRgbd (the paper's "ORB-SLAM3 RGB-D with estimated depth" baseline, with
+/// no dynamic handling) does not. kMono ignores depth, initialises from two views and
+/// triangulates every new point.
 enum class Mode { kMotslam, kRgbd, kMono };
 
 /// "motslam" | "rgbd" | "mono".
@@ -175,6 +176,15 @@ struct Config {
   bool object_ba_smoothness_prior = false;
   double object_smoothness_sigma_translation = 0.2;
   double object_smoothness_sigma_rotation = 0.05;
+  /// The reported pose of an object posed from its points (or the object BA) in a frame that
+  /// also has its 3D detection: the two centres fused by their uncertainties (information
+  /// weighted mean, ObjectTracker::fuse_outputs; the rotation stays the points'). Off: the
+  /// points' pose as it is. Internal states (the points' object frame, the BA) are unchanged.
+  bool object_output_fusion = true;
+  /// Standard deviation of a 3D detection's centre along the viewing ray, as a fraction of its
+  /// range (across the ray: a fifth of it; at least 0.05 m each). 0.05: the monocular level of
+  /// DESIGN section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer 0.02.
+  double object_detection_depth_sigma = 0.05;
   /// Static objects (parked cars): an object whose world centre (from its own foreground
   /// points or the object BA) moved slower than max(static_object_max_speed,
   /// static_object_speed_ratio * camera speed) over the last static_object_window seconds
@@ -182,16 +192,16 @@ struct Config {
   /// window) returns its keypoints to the camera tracking and the background map. Keeping
   /// parked cars out loses the texture of streets lined with them (`parked`, 60 frames, seeds
   /// 0 and 1: camera SE3 APE 1.56x and 1.57x the rgbd baseline's with this off, 1.28x and
-  /// 1.47x on; examples/eval_motslam_vs_rgbd.py). The ratio absorbs the depth map's scale error, which makes a static object seem to move by a
-  /// few per cent of the camera's speed; 0.5 m/s is well below any moving car's speed. A 0.5 s
-  /// window (3 samples) and a 0.3 ratio flag more parked cars sooner but measured no better.
+  /// 1.47x on; examples/eval_motslam_vs_rgbd.py). The ratio absorbs the depth map's scale
+  /// error, which makes a static object seem to move by a few per cent of the camera's speed;
+  /// 0.5 m/s is well below any moving car's speed. A 0.5 s window (3 samples) and a 0.3 ratio
+  /// flag more parked cars sooner but measured no better.
   /// static_object_max_speed <= 0 turns the feature off; OFF BY DEFAULT for now (0.5 m/s is
   /// the measured setting): after a sudden 5 m camera jump along a row of parked cars
-  /// (test_system_degenerate.py::test_sudden_large_motion) the camera locks onto the next,
-  /// identical car and the pose stays behind (5.2 m error; 0.09 m with this off). Keeping
-  /// the tracker's motion-model search (search_last_frame) to label-0 keypoints cut that to
-  /// 1.45 m only: the local-map search matches the static cars too. Until the tracker checks
-  /// a jump against label-0 keypoints alone, the feature stays opt-in.
+  /// (test_system_degenerate.py::test_sudden_large_motion_with_static_objects) the camera
+  /// locks onto the next, identical car and the pose stays behind: 1.6 m error (0.09 m with
+  /// this off; 5.2 m before the motion-prior check counted label-0 inliers only). Until a jump
+  /// is placed on label-0 keypoints alone, the feature stays opt-in.
   double static_object_max_speed = 0.0;
   double static_object_speed_ratio = 0.15;
   double static_object_window = 1.0;
@@ -222,6 +232,13 @@ struct Config {
   /// A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes at
   /// the same or a finer scale (ORB-SLAM: 0.9).
   double keyframe_redundancy = 0.9;
+  /// A bounded map for long runs (0: unlimited): after each keyframe's local mapping, while
+  /// the map holds more keyframes than this, the oldest one outside the local BA's window (the
+  /// new keyframe, which is the tracker's reference and made from its last frame, and its
+  /// max_local_keyframes_ba - 1 best covisible keyframes) is erased with the points only it
+  /// observed. An exploring camera then forgets the places it left. Must be 0 or at least
+  /// max_local_keyframes_ba (System refuses a Config otherwise).
+  int max_keyframes = 0;
 };
 
 }  // namespace motslam

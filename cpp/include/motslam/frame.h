@@ -21,6 +21,7 @@ namespace motslam {
 class MapPoint;
 
 class Frame {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// Extracts the features of `image` (CV_8UC1, or CV_8UC3 as RGB) and samples `depth`
   /// (CV_32FC1 metres of the image's size, or empty) at each keypoint's nearest pixel; depths

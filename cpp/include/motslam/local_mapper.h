@@ -3,8 +3,9 @@
 // Local mapping (ORB-SLAM's LocalMapping), run synchronously on each new keyframe: its
 // observations and the covisibility graph are updated, recent points culled, new background
 // points triangulated with the best covisible keyframes (kMotslam and kMono; kRgbd makes every
-// point from depth), a local bundle adjustment in Ceres refines the window, and redundant
-// keyframes are culled.
+// point from depth), a local bundle adjustment in Ceres refines the window, redundant
+// keyframes are culled, and (Config.max_keyframes) the oldest keyframes beyond the bound are
+// forgotten.
 
 #include <memory>
 #include <vector>
@@ -24,7 +25,8 @@ struct LocalMappingStats {
   int local_points = 0;       ///< points optimised
   int ba_outliers = 0;        ///< observations erased after the BA
   int culled_points = 0;      ///< recent points culled
-  int culled_keyframes = 0;
+  int culled_keyframes = 0;   ///< redundant keyframes erased (ORB-SLAM's KeyFrameCulling)
+  int bounded_keyframes = 0;  ///< oldest keyframes erased to keep Config.max_keyframes
   int triangulated_points = 0;  ///< new points triangulated with the covisible keyframes
   int fused_points = 0;         ///< projections fused (observation added or points merged)
   double ba_seconds = 0.0;    ///< wall time of the local BA
@@ -37,9 +39,12 @@ struct LocalMappingStats {
 };
 
 class LocalMapper {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `map` (and `objects`, when given) must outlive the mapper. With `objects` in kMotslam mode
   /// and config.object_ba, the local BA is the object local BA (object_bundle_adjustment.h).
+  /// Throws std::invalid_argument unless config.max_keyframes is 0 or at least
+  /// config.max_local_keyframes_ba.
   LocalMapper(const Config& config, Map& map, ObjectMap* objects = nullptr);
 
   /// Integrates keyframe `kf` (already in the map) and refines its neighbourhood.
@@ -72,6 +77,11 @@ class LocalMapper {
   void replace_point(const std::shared_ptr<MapPoint>& loser,
                      const std::shared_ptr<MapPoint>& winner);
   void cull_keyframes(KeyFrame& kf);
+  /// Config.max_keyframes: while the map holds more keyframes, the oldest outside the local
+  /// BA's window (kf and its max_local_keyframes_ba - 1 best covisibles) is erased with the
+  /// points only it observed (Map::erase_keyframe) and its object observations
+  /// (ObjectMap::erase_keyframe).
+  void bound_keyframes(KeyFrame& kf);
 
   Config config_;
   Map& map_;

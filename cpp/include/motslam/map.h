@@ -14,6 +14,7 @@
 namespace motslam {
 
 class Map {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit Map(int covisibility_min_weight = 15) : min_weight_(covisibility_min_weight) {}
 
@@ -31,12 +32,15 @@ class Map {
   void erase_observation(const std::shared_ptr<MapPoint>& mp, long kf_id);
   /// Marks `mp` bad and removes it from the map and its keyframes.
   void erase_point(const std::shared_ptr<MapPoint>& mp);
-  /// Marks `kf` bad, removes its observations and its covisibility edges.
+  /// Marks `kf` bad, removes its observations (points left with too few are erased, as by
+  /// erase_observation) and its covisibility edges, and releases its features
+  /// (KeyFrame::release_features: only the id and the pose stay).
   void erase_keyframe(const std::shared_ptr<KeyFrame>& kf);
 
   /// Starts an empty map (after tracking was lost for good): every point is marked bad and the
-  /// keyframes and points leave the map. Ids keep counting, and the keyframes themselves are
-  /// left as they are, so whoever still holds one (a trajectory record) keeps its last pose.
+  /// keyframes and points leave the map. Ids keep counting; the keyframes' features are
+  /// released but their poses stay, so whoever still holds one (a trajectory record) keeps its
+  /// last pose.
   void reset();
 
   /// Recomputes the representative descriptor, normal and distance range of `mp` from its

@@ -12,6 +12,7 @@
 namespace motslam {
 
 class MapPoint {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   MapPoint(long id, const Eigen::Vector3d& p_w, long first_keyframe_id, long first_frame_id)
       : id_(id), p_w_(p_w), first_keyframe_id_(first_keyframe_id),

@@ -74,6 +74,7 @@ struct ObjectState {
 /// graph. Ordered containers throughout, so iteration (and so the optimisation) is
 /// deterministic.
 class ObjectMap {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// The object of track `track_id`, or null.
   ObjectState* find(int track_id);

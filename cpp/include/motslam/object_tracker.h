@@ -44,6 +44,13 @@ struct ObjectFrameResult {
   bool detected = false;
   /// T_wc * T_co of the frame's 3D box (heading flipped to agree with the prediction).
   std::optional<SE3> T_wo_detection;
+  /// The same box in the frame's camera frame (T_co, heading flipped likewise): fuse_outputs
+  /// re-expresses it with the camera pose after the keyframe's local BA.
+  std::optional<SE3> T_co_detection;
+  /// The reported pose of the frame (fuse_outputs): the object's pose with its centre fused
+  /// with the detection's when the pose came from points or the object BA; absent when the
+  /// object's own pose is reported as it is.
+  std::optional<SE3> T_wo_output;
   /// Foreground points matched in the frame (inliers of the point-based pose when it ran):
   /// point id -> keypoint index.
   std::vector<std::pair<long, int>> inliers;
@@ -62,7 +69,24 @@ std::vector<bool> smooth_depth_flags(const Frame& frame, const cv::Mat& depth, i
                                      double ratio, double min_depth, double max_depth,
                                      bool only_labelled = true);
 
+/// The information-weighted fusion of two estimates of an object's centre: its point-based
+/// pose T_wo_points (from `num_points` inlier matches) and its 3D detection T_wo_detection, seen
+/// from a camera centred at camera_w. The detection's covariance is anisotropic about the ray
+/// r (range |c_det - camera_w|): sd max(depth_sigma * r, 0.05) along it, max(depth_sigma / 5 *
+/// r, 0.05) across; the points' is isotropic, sd points_sigma_scale (0.3 + 0.03 r)
+/// sqrt(50 / num_points) m (chosen on the dumped rows of the oracle inputs, seed 0: parked,
+/// urban, dense, replay 0003; fuse_outputs halves it for a pose the object BA refined, which
+/// averages the detections of up to 5 keyframes: dense centre error 0.20 m -> 0.14 m, parked
+/// AP_bv 81.0/66.6/60.8 -> 80.5/64.4/60.5, urban and replay 0003 unchanged). Returns
+/// T_wo_points with its translation replaced by the fused centre (the box origin is its
+/// geometric centre; the rotation stays the points', which the detection's yaw did not improve:
+/// parked AP_bv with the detection's yaw 72.2/60.9/57.2 vs 72.2/60.8/57.2).
+SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_wo_detection,
+                          const Eigen::Vector3d& camera_w, double depth_sigma,
+                          double points_sigma_scale = 1.0);
+
 class ObjectTracker {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `objects` must outlive the tracker.
   ObjectTracker(const Config& config, ObjectMap& objects);
@@ -98,6 +122,20 @@ class ObjectTracker {
   /// dense centre error 0.14 m -> 0.15-0.19 m; far objects (> 30 m) have ~5 smooth labelled
   /// keypoints, too few for a point-based pose whatever their depth.)
   void process_keyframe(const KeyFrame& kf);
+
+  /// The reported poses of the last tracked frame, once its camera pose is final (T_cw: after
+  /// the keyframe's local BA when the frame made one) and the object BA has run. Per object of
+  /// the frame with a detection and a pose from its points or the object BA
+  /// (object_output_fusion on): T_wo_output = fuse_detection_centre(T_wo, num_tracked_points,
+  /// T_cw^-1 T_co_detection, camera centre, object_detection_depth_sigma). Objects posed from
+  /// their detection alone report it as it is (their output is the detection). Changes no
+  /// state: the points, the keyframe poses and the next prediction keep the object's own T_wo.
+  /// (A constant-velocity Kalman filter in the world frame on every object's centre and yaw,
+  /// detections with the same covariance, was tried first on the dumped rows of seed 0 and
+  /// dropped: the detections' errors are correlated over frames (AR(1) 0.71), so it averaged
+  /// little and lagged; parked AP_bv 72.2/60.8/57.2 -> 67.2/64.6/56.8, urban detection-posed
+  /// rows' median centre error 1.24 -> 1.39 m.)
+  void fuse_outputs(const SE3& T_cw);
 
   /// Forgets the per-frame results and velocity history (the ObjectMap is reset by its owner).
   void reset();

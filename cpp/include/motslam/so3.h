@@ -11,6 +11,7 @@ namespace motslam {
 /// |omega| about omega / |omega|. Perturbations in this library are right-multiplicative:
 /// R * exp(delta).
 class SO3 {
+  friend class ArchiveReader;  // save / load (system_archive.h)
  public:
   static constexpr int kDoF = 3;  ///< tangent dimension
   static constexpr int kDim = 3;  ///< size of the square matrix representation

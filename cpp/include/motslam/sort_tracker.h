@@ -93,6 +93,7 @@ struct Track {
 };
 
 class SortTracker {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   using Boxes = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
 

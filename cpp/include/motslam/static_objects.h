@@ -24,6 +24,7 @@ struct StaticObjectOptions {
 };
 
 class StaticObjectClassifier {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit StaticObjectClassifier(const StaticObjectOptions& options = StaticObjectOptions())
       : options_(options) {}

@@ -88,6 +88,7 @@ struct StepResult {
 };
 
 class System {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit System(const Config& config);
 

@@ -54,6 +54,7 @@ struct TrackResult {
 };
 
 class Tracker {
+  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `map` must outlive the tracker.
   Tracker(const Config& config, Map& map);
@@ -88,8 +89,11 @@ class Tracker {
   /// Whether the motion-model solution needs checking (Config.prior_check_ratio and the depth
   /// agreement), and the score that ranks the hypotheses: inliers, less twice the inliers at a
   /// depth that disagrees with the measured one.
+  /// Both count label-0 keypoints only (not those of static objects): see tracker.cc.
   bool prior_suspicious(const Frame& frame) const;
   int prior_score(const Frame& frame) const;
+  /// Inliers of the frame on label-0 keypoints (the true background).
+  int background_inliers(const Frame& frame) const;
   bool track_reference_keyframe(Frame& frame);
   /// Relocalisation against the reference keyframe and the newest keyframes.
   bool relocalize(Frame& frame);
@@ -132,7 +136,7 @@ class Tracker {
   long last_relocalization_frame_id_ = -1000000;
   int lost_frames_ = 0;
   int inliers_ = 0;
-  int last_inliers_ = 0;  // of the last tracked frame
+  int last_inliers_ = 0;  // label-0 inliers of the last tracked frame
 };
 
 }  // namespace motslam

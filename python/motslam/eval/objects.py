@@ -127,6 +127,33 @@ def detection_rows(
     )
 
 
+def detections_on_rows(system: TrackingLabels, detections: TrackingLabels) -> TrackingLabels:
+    """The raw input boxes on the system's rows: each row of ``system`` with the 3D box (and
+    score) of the raw detection of its frame carrying its track id (:class:`ObjectBoxLog` gives
+    a detection the id of the object matched to it), KITTI's "not given" 3D values where none
+    does. Scored beside ``system``, it separates the boxes' quality from the rows the system
+    reports (a track's first, unconfirmed detection and lone false positives are not)."""
+    out = system.select(np.ones(len(system), dtype=bool))
+    key = {
+        (int(f), int(t)): i
+        for i, (f, t) in enumerate(zip(detections.frame, detections.track_id, strict=True))
+    }
+    for i, (f, t) in enumerate(zip(system.frame, system.track_id, strict=True)):
+        j = key.get((int(f), int(t)))
+        if j is None or not detections.has_box3d[j]:
+            out.location[i] = NO_BOX3D[0:3]
+            out.dims[i] = NO_BOX3D[3:6]
+            out.ry[i] = NO_ANGLE
+            out.alpha[i] = NO_ANGLE
+            continue
+        out.location[i] = detections.location[j]
+        out.dims[i] = detections.dims[j]
+        out.ry[i] = detections.ry[j]
+        out.alpha[i] = detections.alpha[j]
+        out.score[i] = detections.score[j]
+    return out
+
+
 def frames_of(labels: TrackingLabels, frames: Iterable[int]) -> TrackingLabels:
     """The rows of ``labels`` whose frame is one of ``frames``."""
     return labels.select(np.isin(labels.frame, np.asarray(list(frames), dtype=np.int64)))
