@@ -88,6 +88,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # The paper's object BA reporting the points' poses as they are: the system before the
     # output fusion (Config.object_output_fusion), for the side-by-side.
     "object BA (paper), unfused": {"object_ba": True, "object_output_fusion": False},
+    # ... and also reporting each track's tentative first detection(s) (SORT and the paper do
+    # not), which the raw input has: separates row coverage from box quality.
+    "object BA (paper) + tentative rows": {"object_ba": True, "report_tentative_objects": True},
 }
 #: Config.object_detection_depth_sigma per front-end: the sd of a 3D detection's centre along
 #: its ray as a fraction of the range. The oracle's is the monocular level it is made with

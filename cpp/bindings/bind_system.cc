@@ -406,6 +406,9 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
       .def_readwrite("object_output_fusion", &Config::object_output_fusion,
                      "Report a point-posed object's centre fused with the frame's 3D detection "
                      "by their uncertainties (the points' pose otherwise).")
+      .def_readwrite("report_tentative_objects", &Config::report_tentative_objects,
+                     "Also report tentative (not yet confirmed) tracks in out.objects, posed "
+                     "from their detection.")
       .def_readwrite("object_detection_depth_sigma", &Config::object_detection_depth_sigma,
                      "Sd of a 3D detection's centre along the ray, fraction of its range "
                      "(0.05 monocular, about 0.02 LiDAR).")
@@ -464,6 +467,9 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
                     "The object was found static (its world centre still over the last "
                     "Config.static_object_window s): its keypoints served the camera tracking "
                     "of this frame.")
+      .def_readonly("confirmed", &TrackedObject::confirmed,
+                    "False for a tentative track (Config.report_tentative_objects), posed from "
+                    "its detection.")
       .def("__repr__", [](const TrackedObject& o) {
         return "TrackedObject(track_id=" + std::to_string(o.track_id) +
                ", label=" + std::to_string(o.label) + ", score=" + std::to_string(o.score) + ")";

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "motslam/box3d.h"
 #include "motslam/keypoint_labels.h"
 
 namespace motslam {
@@ -134,10 +135,9 @@ StepResult System::step(const FrameInput& input) {
       update_static_objects(frame, measurements);
     }
     // The reported poses, with the frame's final camera pose (a keyframe's moved in its BA).
-    if (tr.state != TrackingState::kInitializing) {
-      object_tracker_->fuse_outputs(tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw());
-    }
-    fill_object_states(out);
+    const SE3 T_cw_final = tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw();
+    if (tr.state != TrackingState::kInitializing) object_tracker_->fuse_outputs(T_cw_final);
+    fill_object_states(out, T_cw_final.inverse());
   }
 
   out.frame_id = frame.id();
@@ -168,10 +168,13 @@ StepResult System::step(const FrameInput& input) {
   return out;
 }
 
-void System::fill_object_states(StepResult& out) const {
+void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
   for (TrackedObject& t : out.objects) {
-    const ObjectState* o = object_map_->find(t.track_id);
-    if (!o) continue;
+    const ObjectState* o = t.confirmed ? object_map_->find(t.track_id) : nullptr;
+    if (!o) {
+      fill_from_detection(t, T_wc);
+      continue;
+    }
     t.has_pose = o->has_pose;
     if (o->has_pose) t.T_wo = o->T_wo;
     // Fused with this frame's detection (ObjectTracker::fuse_outputs), when it was.
@@ -187,6 +190,20 @@ void System::fill_object_states(StepResult& out) const {
     t.num_points = o->num_tracked_points;
   }
   out.num_object_points = object_map_->num_points();
+}
+
+void System::fill_from_detection(TrackedObject& t, const SE3& T_wc) const {
+  // A tentative track has no state yet: its detection's 3D box, if any, is all there is.
+  if (detections_.empty() || t.detection_index < 0) return;
+  const Detections& d = detections_.back();
+  if (t.detection_index >= d.boxes3d.rows()) return;
+  const Eigen::Matrix<double, 1, 7> row = d.boxes3d.row(t.detection_index);
+  if (!row.allFinite()) return;
+  const Box3d box = Box3d::from_vector(row.transpose());
+  t.has_pose = true;
+  t.T_wo = T_wc * box.pose();
+  t.dims = box.dims();
+  t.pose_source = ObjectPoseSource::kDetection;
 }
 
 void System::update_static_objects(const Frame& frame,
@@ -249,8 +266,9 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     }
   }
   for (const Track& t : tracks) {
-    if (!t.confirmed || t.detection_index < 0) continue;
+    if (t.detection_index < 0 || (!t.confirmed && !config_.report_tentative_objects)) continue;
     TrackedObject o;
+    o.confirmed = t.confirmed;
     o.is_static = static_ids.count(t.track_id) > 0;
     o.track_id = t.track_id;
     o.label = t.label;

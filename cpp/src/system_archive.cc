@@ -92,6 +92,7 @@ void visit_config(C& c, V&& v) {
   v("object_min_points_pose", c.object_min_points_pose);
   v("object_velocity_smoothing", c.object_velocity_smoothing);
   v("object_output_fusion", c.object_output_fusion);
+  v("report_tentative_objects", c.report_tentative_objects);
   v("object_detection_depth_sigma", c.object_detection_depth_sigma);
   v("object_ba", c.object_ba);
   v("object_ba_max_keyframes", c.object_ba_max_keyframes);

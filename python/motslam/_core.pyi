@@ -1017,6 +1017,13 @@ class Config:
     @relocalization_ratio.setter
     def relocalization_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def report_tentative_objects(self) -> bool:
+        """
+        Also report tentative (not yet confirmed) tracks in out.objects, posed from their detection.
+        """
+    @report_tentative_objects.setter
+    def report_tentative_objects(self, arg0: bool) -> None: ...
+    @property
     def scale_factor(self) -> float:
         """
         ORB pyramid scale step.
@@ -1083,6 +1090,11 @@ class TrackedObject:
     def box(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         (4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.
+        """
+    @property
+    def confirmed(self) -> bool:
+        """
+        False for a tentative track (Config.report_tentative_objects), posed from its detection.
         """
     @property
     def detection_index(self) -> int:

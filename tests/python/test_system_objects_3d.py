@@ -13,6 +13,7 @@ from motslam.eval import evaluate_trajectory
 from motslam.eval.objects import ObjectBoxLog, centre_errors, detections_on_rows
 from motslam.frame import Detections, FrameInput
 from motslam.frontends import OracleFrontend
+from motslam.geometry import box3d_to_pose
 from motslam.sim import generate
 from motslam.system import System
 
@@ -182,3 +183,45 @@ def test_output_fusion_moves_only_point_posed_boxes(
     e_on = centre_errors(seq.labels, log_on.system)[sel]
     e_off = centre_errors(seq.labels, log_off.system)[sel]
     assert np.nanmedian(e_on) < np.nanmedian(e_off) + 0.02
+
+
+def test_tentative_rows_add_first_detections_only(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    """report_tentative_objects adds each track's unconfirmed detections (posed from the 3D
+    box exactly); the confirmed rows and the camera stay bit-identical."""
+    system_on, outs_on, log_on = _run(seq, report_tentative_objects=True)
+    system_off, outs_off, log_off = run
+    np.testing.assert_array_equal(system_on.trajectory()[1], system_off.trajectory()[1])
+    frontend = OracleFrontend(seq)
+    tentative = 0
+    tentative_frames: dict[int, list[int]] = {}
+    confirmed_frames: dict[int, list[int]] = {}
+    for i, (a, b) in enumerate(zip(outs_on, outs_off, strict=True)):
+        confirmed = [o for o in a.objects if o.confirmed]
+        assert [o.track_id for o in confirmed] == [o.track_id for o in b.objects]
+        for x, y in zip(confirmed, b.objects, strict=True):
+            np.testing.assert_array_equal(x.T_wo, y.T_wo)
+        boxes3d = frontend[i].detections.boxes3d
+        for o in a.objects:
+            (confirmed_frames if o.confirmed else tentative_frames).setdefault(
+                o.track_id, []
+            ).append(i)
+            if o.confirmed:
+                continue
+            tentative += 1
+            assert o.pose_source == "detection" and o.num_points == 0
+            T_co, dims = box3d_to_pose(boxes3d[o.detection_index][None])
+            np.testing.assert_allclose(o.T_wo, a.T_wc @ T_co[0], atol=1e-9)
+            np.testing.assert_allclose(o.dims, dims[0], atol=1e-12)
+    # A track is tentative before its confirmation, never after (persistent confirmation).
+    for track_id, frames in tentative_frames.items():
+        assert max(frames) < min(confirmed_frames.get(track_id, [len(outs_on)]))
+    # A track born after the first frame (SORT confirms those of its first frame at once) is
+    # reported from its first detection on.
+    born_later = [t for t, f in confirmed_frames.items() if min(f) > 0]
+    assert len(born_later) >= 5
+    for track_id in born_later:
+        assert track_id in tentative_frames, track_id
+        assert min(tentative_frames[track_id]) < min(confirmed_frames[track_id])
+    assert len(log_on.system.frame) == len(log_off.system.frame) + tentative

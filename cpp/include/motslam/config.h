@@ -181,6 +181,10 @@ struct Config {
   /// weighted mean, ObjectTracker::fuse_outputs; the rotation stays the points'). Off: the
   /// points' pose as it is. Internal states (the points' object frame, the BA) are unchanged.
   bool object_output_fusion = true;
+  /// Also report tentative tracks (created, not yet confirmed by SORT's min_hits) in the frames
+  /// their detection matched, posed from that detection (StepResult.objects[k].confirmed is
+  /// false). Off, as SORT and the paper: a track's first detection is not reported.
+  bool report_tentative_objects = false;
   /// Standard deviation of a 3D detection's centre along the viewing ray, as a fraction of its
   /// range (across the ray: a fifth of it; at least 0.05 m each). 0.05: the monocular level of
   /// DESIGN section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer 0.02.

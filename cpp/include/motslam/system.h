@@ -65,6 +65,9 @@ struct TrackedObject {
   /// Found static (Config.static_object_*) before this frame's camera tracking: its keypoints
   /// served the camera tracking and the background map of this frame.
   bool is_static = false;
+  /// False for a tentative track (Config.report_tentative_objects): no 3D state yet; its pose
+  /// and size are its detection's (pose_source "detection"), when the detection has a 3D box.
+  bool confirmed = true;
 };
 
 /// "none" | "detection" | "points" | "predicted" | "optimized".
@@ -77,7 +80,8 @@ struct StepResult {
   std::string tracking_state = "initializing";
   int num_tracked = 0;      ///< inlier map points of the frame
   bool is_keyframe = false;
-  /// kMotslam: the confirmed tracks matched in this frame, in increasing track id; else empty.
+  /// kMotslam: the confirmed tracks matched in this frame (and the tentative ones with
+  /// Config.report_tentative_objects), in increasing track id; else empty.
   std::vector<TrackedObject> objects;
   /// Keypoints labelled as objects, kMotslam only: kept out of the camera tracking unless ...
   int num_object_keypoints = 0;
@@ -124,8 +128,11 @@ class System {
   /// `measurements` receives every live track for the object engine.
   void track_objects(const Detections& detections, Frame& frame, StepResult& out,
                      std::vector<ObjectMeasurement>& measurements);
-  /// The 3D state of the frame's objects into out.objects (after local mapping).
-  void fill_object_states(StepResult& out) const;
+  /// The 3D state of the frame's objects into out.objects (after local mapping; T_wc: the
+  /// frame's final pose).
+  void fill_object_states(StepResult& out, const SE3& T_wc) const;
+  /// A tentative track's pose and size from its detection's 3D box (when it has one).
+  void fill_from_detection(TrackedObject& t, const SE3& T_wc) const;
   /// The frame's point-based (or BA-refined) object centres into the static classifier, and
   /// erased tracks out of it.
   void update_static_objects(const Frame& frame,
