@@ -170,11 +170,12 @@ StepResult System::step(const FrameInput& input) {
 
 void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
   for (TrackedObject& t : out.objects) {
-    const ObjectState* o = t.confirmed ? object_map_->find(t.track_id) : nullptr;
-    if (!o) {
+    if (!t.confirmed) {
       fill_from_detection(t, T_wc);
       continue;
     }
+    const ObjectState* o = object_map_->find(t.track_id);
+    if (!o) continue;
     t.has_pose = o->has_pose;
     if (o->has_pose) t.T_wo = o->T_wo;
     // Fused with this frame's detection (ObjectTracker::fuse_outputs), when it was.
@@ -194,7 +195,7 @@ void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
 
 void System::fill_from_detection(TrackedObject& t, const SE3& T_wc) const {
   // A tentative track has no state yet: its detection's 3D box, if any, is all there is.
-  if (detections_.empty() || t.detection_index < 0) return;
+  if (t.detection_index < 0) return;
   const Detections& d = detections_.back();
   if (t.detection_index >= d.boxes3d.rows()) return;
   const Eigen::Matrix<double, 1, 7> row = d.boxes3d.row(t.detection_index);

@@ -163,7 +163,7 @@ void Tracker::handle_lost(Frame& frame, const SE3& predicted, TrackResult& resul
     result.num_tracked = inliers_;
     state_ = TrackingState::kOk;
     lost_frames_ = 0;
-    last_inliers_ = inliers_;
+    last_inliers_ = background_inliers(frame);
     last_frame_ = frame;
     return;
   }
@@ -194,7 +194,7 @@ TrackResult Tracker::track_initializing(Frame& frame) {
     state_ = TrackingState::kOk;
     reinitializing_ = false;
     lost_frames_ = 0;
-    last_inliers_ = inliers_;
+    last_inliers_ = background_inliers(frame);
     last_frame_ = frame;
   } else if (reinitializing_) {
     result.state = TrackingState::kLost;

@@ -119,7 +119,8 @@ TEST(OrbMatcher, GridClampsHugeCoordinates) {
   kps[3].pt = {50.0f, 40.0f};
   const KeypointGrid grid(kps, 100, 80);
   EXPECT_EQ(grid.in_radius(50.0, 40.0, 1.0), std::vector<int>{3});
-  EXPECT_TRUE(grid.in_radius(1e300, 1e300, 1e10).size() <= kps.size());
+  // The clamped keypoints are still found where they are.
+  EXPECT_EQ(grid.in_radius(static_cast<double>(1e30f), 10.0, 1.0), std::vector<int>{0});
   EXPECT_TRUE(grid.in_radius(-1e300, 5.0, 1.0).empty());
 }
 

@@ -136,6 +136,9 @@ def test_raw_drive_errors_name_the_problem(tmp_path: Path) -> None:
     )
     with pytest.raises(ValueError, match=r"ts\.txt:3: timestamps must increase"):
         read_raw_timestamps(bad)
+    bad.write_text("2011-09-26 13:02:25.964389445\nNaT\n")
+    with pytest.raises(ValueError, match=r"ts\.txt:2: expected 'YYYY-MM-DD"):
+        read_raw_timestamps(bad)
     drive2, _ = write_raw_drive(tmp_path / "b", with_oxts=False)
     assert KittiRawLoader(drive2).gt_poses is None
     assert KittiRawLoader(drive2).write_ground_truth(tmp_path / "none") is None

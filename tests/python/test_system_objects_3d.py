@@ -182,7 +182,7 @@ def test_output_fusion_moves_only_point_posed_boxes(
     # frames, 621x188, seed 0): fused 0.319 m, unfused 0.350 m.
     e_on = centre_errors(seq.labels, log_on.system)[sel]
     e_off = centre_errors(seq.labels, log_off.system)[sel]
-    assert np.nanmedian(e_on) < np.nanmedian(e_off) + 0.02
+    assert np.nanmedian(e_on) < np.nanmedian(e_off)
 
 
 def test_tentative_rows_add_first_detections_only(

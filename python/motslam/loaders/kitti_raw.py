@@ -76,7 +76,10 @@ def read_raw_timestamps(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]
             if not text:
                 continue
             try:
-                stamps.append(np.datetime64(text.replace(" ", "T"), "ns"))
+                stamp = np.datetime64(text.replace(" ", "T"), "ns")
+                if np.isnat(stamp):  # "NaT" parses
+                    raise ValueError
+                stamps.append(stamp)
                 linenos.append(lineno)
             except ValueError:
                 raise ValueError(
