@@ -36,11 +36,13 @@ int optimize_frame_pose(const PoseOptimizer& optimizer, Frame& frame) {
   return r.num_inliers;
 }
 
-DepthAgreement depth_agreement(const Frame& frame, double tolerance) {
+DepthAgreement depth_agreement(const Frame& frame, double tolerance, InlierSet set) {
   DepthAgreement a;
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (!usable(mp) || !frame.is_background(i)) continue;
+    const bool counted =
+        set == InlierSet::kBackground ? frame.is_background(i) : frame.label(i) == 0;
+    if (!usable(mp) || !counted) continue;
     ++a.inliers;
     if (!frame.has_depth(i)) continue;
     ++a.with_depth;

@@ -1,5 +1,6 @@
 #include "motslam/system_archive.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -1266,6 +1267,24 @@ std::unique_ptr<System> SystemArchive::deserialize(const std::uint8_t* data, std
 
 // --- files ---
 
+namespace {
+
+// Makes a rename into the directory of `path` durable. Best effort: some file systems refuse
+// fsync on a directory, and the file itself is already on disk.
+void sync_directory_of(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  // "name" lies in ".", "/name" in "/".
+  const std::string dir = slash == std::string::npos
+                              ? std::string(".")
+                              : path.substr(0, std::max<std::size_t>(slash, 1));
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;
+  (void)::fsync(fd);
+  ::close(fd);
+}
+
+}  // namespace
+
 void SystemArchive::save(const System& system, const std::string& path) {
   const std::vector<std::uint8_t> bytes = serialize(system);
   // A name of its own per save, so that concurrent saves to one path do not share it.
@@ -1281,12 +1300,15 @@ void SystemArchive::save(const System& system, const std::string& path) {
   const std::size_t written = std::fwrite(bytes.data(), 1, bytes.size(), f);
   int e = written == bytes.size() ? 0 : (errno ? errno : EIO);
   if (std::fflush(f) != 0 && e == 0) e = errno ? errno : EIO;
+  // On disk before the rename: otherwise a power loss can leave `path` naming an empty file.
+  if (e == 0 && ::fsync(::fileno(f)) != 0) e = errno ? errno : EIO;
   if (std::fclose(f) != 0 && e == 0) e = errno ? errno : EIO;
   if (e == 0 && std::rename(tmp.c_str(), path.c_str()) != 0) e = errno ? errno : EIO;
   if (e != 0) {
     std::remove(tmp.c_str());
     throw ArchiveIoError(path + ": cannot write (" + std::strerror(e) + ")", e, path);
   }
+  sync_directory_of(path);
 }
 
 std::unique_ptr<System> SystemArchive::load(const std::string& path) {

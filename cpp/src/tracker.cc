@@ -33,21 +33,6 @@ namespace {
 
 bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
 
-// depth_agreement over the label-0 (true background) inliers alone.
-DepthAgreement background_depth_agreement(const Frame& frame, double tolerance) {
-  DepthAgreement a;
-  for (int i = 0; i < frame.size(); ++i) {
-    const auto& mp = frame.map_point(i);
-    if (!usable(mp) || frame.label(i) != 0) continue;
-    ++a.inliers;
-    if (!frame.has_depth(i)) continue;
-    ++a.with_depth;
-    const double z = (frame.T_cw() * mp->p_w()).z();
-    if (std::abs(z - frame.depth(i)) > tolerance * frame.depth(i)) ++a.inconsistent;
-  }
-  return a;
-}
-
 }  // namespace
 
 Tracker::Tracker(const Config& config, Map& map)
@@ -436,7 +421,8 @@ bool Tracker::prior_suspicious(const Frame& frame) const {
   if (config_.prior_check_ratio <= 0.0) return false;
   if (background_inliers(frame) < config_.prior_check_ratio * last_inliers_) return true;
   if (!uses_depth()) return false;
-  const DepthAgreement a = background_depth_agreement(frame, config_.depth_check_tolerance);
+  const DepthAgreement a =
+      depth_agreement(frame, config_.depth_check_tolerance, InlierSet::kTrueBackground);
   return a.with_depth >= config_.min_pose_inliers &&
          a.inconsistent_fraction() > config_.depth_check_max_fraction;
 }
@@ -444,7 +430,8 @@ bool Tracker::prior_suspicious(const Frame& frame) const {
 int Tracker::prior_score(const Frame& frame) const {
   const int n = background_inliers(frame);
   if (!uses_depth()) return n;
-  const DepthAgreement a = background_depth_agreement(frame, config_.depth_check_tolerance);
+  const DepthAgreement a =
+      depth_agreement(frame, config_.depth_check_tolerance, InlierSet::kTrueBackground);
   return n - 2 * a.inconsistent;
 }
 

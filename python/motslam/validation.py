@@ -485,7 +485,8 @@ def validate_config(config: _core.Config) -> None:
     """Checks the settings of ``config``; raises ``ValueError`` naming the first bad one.
 
     Every numeric setting must be finite and satisfy its rule of :data:`CONFIG_RULES`; also
-    ``min_fast <= ini_fast``, ``min_depth < max_depth``, ``mode`` one of 'motslam', 'rgbd',
+    ``min_fast <= ini_fast``, ``min_depth < max_depth``, ``max_keyframes`` 0 or at least
+    ``max_local_keyframes_ba`` (the bound never cuts into the local BA's window), ``mode`` one of 'motslam', 'rgbd',
     'mono', a ``sort`` (SortConfig) in range, and a camera with finite intrinsics, fx, fy > 0
     and width, height > 0.
     """
@@ -508,6 +509,12 @@ def validate_config(config: _core.Config) -> None:
         raise ValueError(
             f"Config.max_depth: expected a number > min_depth ({config.min_depth}), "
             f"got {config.max_depth}"
+        )
+    max_keyframes = getattr(config, "max_keyframes", 0)
+    if max_keyframes != 0 and max_keyframes < config.max_local_keyframes_ba:
+        raise ValueError(
+            "Config.max_keyframes: expected 0 (unlimited) or an integer >= "
+            f"max_local_keyframes_ba ({config.max_local_keyframes_ba}), got {max_keyframes}"
         )
     sort = getattr(config, "sort", None)
     if sort is not None:

@@ -108,5 +108,31 @@ TEST(Relocalizer, DepthAgreementFlagsAWrongDepth) {
   EXPECT_DOUBLE_EQ(a.inconsistent_fraction(), 1.0);
 }
 
+TEST(Relocalizer, DepthAgreementCountsStaticObjectsOnlyAsBackground) {
+  Map map;
+  const cv::Mat image = texture(3);
+  auto kf = plane_keyframe(map, image);
+  Frame f = view(1, image, 0.0);
+  for (int i = 0; i < f.size(); ++i) f.set_map_point(i, kf->frame().map_point(i));
+  // A third of the keypoints lie on a static object (id 7), a third on a moving one (id 8).
+  int on_static = 0;
+  for (int i = 0; i < f.size(); ++i) {
+    if (i % 3 == 1) {
+      f.set_label(i, 7);
+      f.set_static_object(i, true);
+      ++on_static;
+    } else if (i % 3 == 2) {
+      f.set_label(i, 8);
+    }
+  }
+  const DepthAgreement all = depth_agreement(f, 0.1, InlierSet::kBackground);
+  const DepthAgreement true_bg = depth_agreement(f, 0.1, InlierSet::kTrueBackground);
+  int expected_label0 = 0;
+  for (int i = 0; i < f.size(); ++i) expected_label0 += i % 3 == 0;
+  EXPECT_EQ(true_bg.inliers, expected_label0);
+  EXPECT_EQ(all.inliers, expected_label0 + on_static);
+  EXPECT_GT(on_static, 10);
+}
+
 }  // namespace
 }  // namespace motslam

@@ -153,6 +153,13 @@ def test_cross_setting_rules() -> None:
         validate_config(_core.Config(ini_fast=10, min_fast=11))
     with pytest.raises(ValueError, match=r"^Config\.max_depth: expected a number > min_depth"):
         validate_config(_core.Config(min_depth=5.0, max_depth=5.0))
+    bound = _core.Config(max_local_keyframes_ba=20, max_keyframes=19)
+    with pytest.raises(ValueError, match=r"^Config\.max_keyframes: expected 0 \(unlimited\) or"):
+        validate_config(bound)
+    bound.max_keyframes = 20  # the window itself, and no bound, are fine
+    validate_config(bound)
+    bound.max_keyframes = 0
+    validate_config(bound)
 
 
 @pytest.mark.parametrize(

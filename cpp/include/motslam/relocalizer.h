@@ -44,7 +44,13 @@ struct DepthAgreement {
     return with_depth > 0 ? static_cast<double>(inconsistent) / with_depth : 0.0;
   }
 };
-DepthAgreement depth_agreement(const Frame& frame, double tolerance);
+/// Which associated keypoints depth_agreement counts.
+enum class InlierSet {
+  kBackground,      ///< every keypoint serving the background (label 0 or a static object)
+  kTrueBackground,  ///< label-0 keypoints alone (static objects left out)
+};
+DepthAgreement depth_agreement(const Frame& frame, double tolerance,
+                               InlierSet set = InlierSet::kBackground);
 
 class Relocalizer {
  public:
