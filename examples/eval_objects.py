@@ -172,16 +172,10 @@ def make_config(seq: Sequence, variant: str, detector: str = "oracle") -> _core.
 
 
 def _object_ba_stats(system: System) -> tuple[int, float] | None:
-    """(objects, seconds) of the last keyframe's object BA, if the engine reports them."""
-    engine = getattr(system, "_engine", None)
-    if engine is None or not hasattr(engine, "last_mapping_stats"):
-        return None
-    stats = engine.last_mapping_stats()
-    secs = next((stats[k] for k in stats if "object" in k and "second" in k), None)
-    count = next((stats[k] for k in stats if "object" in k and "num" in k), None)
-    if secs is None:
-        return None
-    return int(count or 0), float(secs)
+    """(objects, seconds) of the last keyframe's object local BA; None when it had no object."""
+    stats = system.last_mapping_stats()
+    n = int(stats["object_ba_objects"])
+    return (n, float(stats["ba_seconds"])) if n > 0 else None
 
 
 def run_one(
@@ -343,7 +337,7 @@ def ba_table(runs: SequenceABC[Run]) -> list[str]:
         for n, s in r.object_ba:
             by_n.setdefault(n, []).append(s)
     if not by_n:
-        return ["(the engine reports no object-BA timing in last_mapping_stats)"]
+        return ["(no keyframe's local BA had an object)"]
     lines = ["| objects in BA | keyframes | mean (ms) | max (ms) |", "|---|---|---|---|"]
     for n in sorted(by_n):
         v = np.asarray(by_n[n])

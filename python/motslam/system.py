@@ -108,6 +108,12 @@ class System:
         """(M, 3) world positions of the map points."""
         return np.asarray(self._engine.map_points())
 
+    def last_mapping_stats(self) -> dict[str, int | float]:
+        """What the last keyframe's local mapping did: counts, and ``ba_seconds``, the wall time
+        of its local BA (the object local BA in ``motslam`` mode with ``object_ba``, whose
+        foreground part ``object_ba_objects`` / ``_points`` / ``_observations`` count)."""
+        return dict(self._engine.last_mapping_stats())
+
     @property
     def num_keyframes(self) -> int:
         """Keyframes in the map."""

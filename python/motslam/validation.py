@@ -486,9 +486,9 @@ def validate_config(config: _core.Config) -> None:
 
     Every numeric setting must be finite and satisfy its rule of :data:`CONFIG_RULES`; also
     ``min_fast <= ini_fast``, ``min_depth < max_depth``, ``max_keyframes`` 0 or at least
-    ``max_local_keyframes_ba`` (the bound never cuts into the local BA's window), ``mode`` one of 'motslam', 'rgbd',
-    'mono', a ``sort`` (SortConfig) in range, and a camera with finite intrinsics, fx, fy > 0
-    and width, height > 0.
+    ``max_local_keyframes_ba`` (the bound never cuts into the local BA's window), ``mode``
+    one of 'motslam', 'rgbd', 'mono', a ``sort`` (SortConfig) in range, and a camera with
+    finite intrinsics, fx, fy > 0 and width, height > 0.
     """
     from motslam import _core
 

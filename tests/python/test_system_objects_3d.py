@@ -225,3 +225,28 @@ def test_tentative_rows_add_first_detections_only(
         assert track_id in tentative_frames, track_id
         assert min(tentative_frames[track_id]) < min(confirmed_frames[track_id])
     assert len(log_on.system.frame) == len(log_off.system.frame) + tentative
+
+
+def _keyframe_stats(seq: Sequence, **settings: object) -> list[dict[str, int | float]]:
+    system = System(_core.Config(camera=seq.camera, mode="motslam", **settings))
+    frontend = OracleFrontend(seq)
+    stats = []
+    for i in range(len(seq)):
+        if system.step(frontend[i]).is_keyframe:
+            stats.append(system.last_mapping_stats())
+    return stats
+
+
+def test_mapping_stats_report_the_object_ba(seq: Sequence) -> None:
+    with_ba = _keyframe_stats(seq)
+    assert len(with_ba) >= 3
+    ran = [s for s in with_ba if s["object_ba_objects"] > 0]
+    assert ran, "no keyframe's local BA optimised an object"
+    for s in ran:
+        assert s["ba_seconds"] > 0.0
+        assert s["object_ba_object_poses"] >= s["object_ba_objects"]
+        assert s["object_ba_observations"] >= s["object_ba_points"] > 0
+    # The plain local BA has no foreground part.
+    without = _keyframe_stats(seq, object_ba=False)
+    assert without and all(s["object_ba_objects"] == 0 for s in without)
+    assert any(s["ba_seconds"] > 0.0 for s in without)
