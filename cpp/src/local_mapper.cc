@@ -284,12 +284,8 @@ struct Observation {
 
 void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   const auto t0 = std::chrono::steady_clock::now();
-  // Local keyframes: this one and its strongest neighbours.
-  std::map<long, std::shared_ptr<KeyFrame>> local;
-  local[kf.id()] = map_.keyframe(kf.id());
-  for (long id : kf.best_covisibles(config_.max_local_keyframes_ba - 1)) {
-    if (auto k = map_.keyframe(id)) local[id] = k;
-  }
+  std::map<long, std::shared_ptr<KeyFrame>> local = local_window(kf);
+  if (!local.count(kf.id())) return;  // kf is not in the map: nothing to refine about it
   std::map<long, std::shared_ptr<MapPoint>> points;
   for (const auto& [id, k] : local) {
     const Frame& f = k->frame();
@@ -532,8 +528,7 @@ void LocalMapper::cull_keyframes(KeyFrame& kf) {
       if (seen >= 3) ++n_redundant;
     }
     if (n_points > 0 && n_redundant > config_.keyframe_redundancy * n_points) {
-      map_.erase_keyframe(k);
-      if (objects_) objects_->erase_keyframe(id);
+      erase_keyframe(k);
       ++stats_.culled_keyframes;
     }
   }
@@ -545,8 +540,7 @@ void LocalMapper::bound_keyframes(KeyFrame& kf) {
   if (bound <= 0 || map_.num_keyframes() <= bound) return;
   // The local BA's window stays: kf (the tracker's reference keyframe, made from its last
   // frame, so it holds every point that frame tracks) and its best covisible keyframes.
-  std::set<long> window{kf.id()};
-  for (long id : kf.best_covisibles(config_.max_local_keyframes_ba - 1)) window.insert(id);
+  const std::map<long, std::shared_ptr<KeyFrame>> window = local_window(kf);
   std::vector<std::shared_ptr<KeyFrame>> oldest;
   const int excess = map_.num_keyframes() - bound;
   for (const auto& [id, k] : map_.keyframes()) {  // id order: the oldest first
@@ -554,11 +548,25 @@ void LocalMapper::bound_keyframes(KeyFrame& kf) {
     if (!window.count(id)) oldest.push_back(k);
   }
   for (const auto& k : oldest) {
-    map_.erase_keyframe(k);
-    if (objects_) objects_->erase_keyframe(k->id());
+    erase_keyframe(k);
     ++stats_.bounded_keyframes;
   }
   if (!oldest.empty()) map_.update_covisibility(kf);
+}
+
+std::map<long, std::shared_ptr<KeyFrame>> LocalMapper::local_window(const KeyFrame& kf) const {
+  std::map<long, std::shared_ptr<KeyFrame>> window;
+  if (auto k = map_.keyframe(kf.id())) window[kf.id()] = k;
+  for (long id : kf.best_covisibles(config_.max_local_keyframes_ba - 1)) {
+    if (auto k = map_.keyframe(id)) window[id] = k;
+  }
+  return window;
+}
+
+void LocalMapper::erase_keyframe(const std::shared_ptr<KeyFrame>& k) {
+  const long id = k->id();
+  map_.erase_keyframe(k);
+  if (objects_) objects_->erase_keyframe(id);
 }
 
 }  // namespace motslam

@@ -82,6 +82,11 @@ class LocalMapper {
   /// points only it observed (Map::erase_keyframe) and its object observations
   /// (ObjectMap::erase_keyframe).
   void bound_keyframes(KeyFrame& kf);
+  /// The local BA's free keyframes: kf and its max_local_keyframes_ba - 1 best covisibles
+  /// (those still in the map), by id.
+  std::map<long, std::shared_ptr<KeyFrame>> local_window(const KeyFrame& kf) const;
+  /// Erases k from the map (with the points only it observed) and from the object map.
+  void erase_keyframe(const std::shared_ptr<KeyFrame>& k);
 
   Config config_;
   Map& map_;
