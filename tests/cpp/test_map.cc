@@ -136,7 +136,9 @@ Config mono_config() {
 
 TEST(LocalMapper, CullsRecentPointsByFoundRatioAndObservations) {
   Map map;
-  const Config config = mono_config();
+  // Identical keyframes, which fusion would rightly link: the culling counts alone are tested.
+  Config config = mono_config();
+  config.fuse_points = false;
   LocalMapper mapper(config, map);
   const Frame f = make_frame(0);
   auto kf0 = map.add_keyframe(f);

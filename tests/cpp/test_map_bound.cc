@@ -45,6 +45,9 @@ Config bound_config(int max_keyframes) {
   c.mode = Mode::kMono;  // no close-depth rule; identical views triangulate nothing
   c.max_local_keyframes_ba = 3;
   c.max_keyframes = max_keyframes;
+  // The keyframes share one image: fusion would link their point sets, which the tests lay out
+  // by hand (keyframe k sees sets k - 1 and k), and culling would follow.
+  c.fuse_points = false;
   return c;
 }
 

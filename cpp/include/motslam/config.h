@@ -212,10 +212,13 @@ struct Config {
   int static_object_min_samples = 5;
 
   // --- local mapping ---
-  /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors). Off
-  /// by default for now: LocalMapper.CullsRecentPointsByFoundRatioAndObservations (test_map.cc)
-  /// feeds identical keyframes, which fusion rightly links, so its culling counts change.
-  bool fuse_points = false;
+  /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors): a
+  /// point seen again from a new keyframe keeps one identity instead of being triangulated
+  /// twice. Camera Sim3 APE against the rgbd baseline, 60 frames, seeds 0-4
+  /// (examples/eval_motslam_vs_rgbd.py --seeds 0 1 2 3 4 [--set fuse_points=false]): parked
+  /// 0.43 0.43 1.05 0.47 0.44 x (off: 0.40 0.54 1.23 0.42 0.35), static 0.51 0.46 0.24 0.55
+  /// 0.76 x (off: 0.54 0.74 0.23 0.64 0.85).
+  bool fuse_points = true;
   /// Virtual stereo baseline (m) of the depth residual in local BA (ORB-SLAM RGB-D's bf / fx;
   /// KITTI's stereo rig by default); <= 0 leaves depth out of the BA.
   double virtual_baseline = 0.54;
