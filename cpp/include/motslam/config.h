@@ -214,11 +214,15 @@ struct Config {
   // --- local mapping ---
   /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors): a
   /// point seen again from a new keyframe keeps one identity instead of being triangulated
-  /// twice. Camera Sim3 APE against the rgbd baseline, 60 frames, seeds 0-4
-  /// (examples/eval_motslam_vs_rgbd.py --seeds 0 1 2 3 4 [--set fuse_points=false]): parked
-  /// 0.43 0.43 1.05 0.47 0.44 x (off: 0.40 0.54 1.23 0.42 0.35), static 0.51 0.46 0.24 0.55
-  /// 0.76 x (off: 0.54 0.74 0.23 0.64 0.85).
-  bool fuse_points = true;
+  /// twice. OFF BY DEFAULT: on, a sudden 5.5 m jump along a street whose facades repeat every
+  /// 7.8 m locks onto the wrong facade period (test_system_recovery.py::
+  /// test_sudden_large_motion_is_found: 6.4 m error, 0.10 m off), and 3 skipped frames in
+  /// motslam mode end 0.74 m off, against 0.47 m without the skip (0.2 m more allowed). Camera
+  /// APE with it on (60 frames, seeds 0-4, both modes fusing; examples/eval_motslam_vs_rgbd.py
+  /// --seeds 0 1 2 3 4 --set fuse_points=true, beside a baseline run with it on): motslam
+  /// mixed (parked Sim3 % of path 0.27 0.17 0.40 0.13 0.21, off 0.25 0.21 0.47 0.11 0.17), the
+  /// rgbd baseline better on parked seed 2 (0.16 against 0.38).
+  bool fuse_points = false;
   /// Virtual stereo baseline (m) of the depth residual in local BA (ORB-SLAM RGB-D's bf / fx;
   /// KITTI's stereo rig by default); <= 0 leaves depth out of the BA.
   double virtual_baseline = 0.54;
