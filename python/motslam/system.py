@@ -112,7 +112,7 @@ class System:
         """What the last keyframe's local mapping did: counts, and ``ba_seconds``, the wall time
         of its local BA (the object local BA in ``motslam`` mode with ``object_ba``, whose
         foreground part ``object_ba_objects`` / ``_points`` / ``_observations`` count)."""
-        return dict(self._engine.last_mapping_stats())
+        return self._engine.last_mapping_stats()  # a new dict per call
 
     @property
     def num_keyframes(self) -> int:

@@ -26,7 +26,13 @@ def seq(tmp_path_factory: pytest.TempPathFactory) -> Sequence:
     return Sequence(generate("highway", root, frames=24, seed=0, width=621, height=188))
 
 
-def _run(seq: Sequence, **settings: object) -> tuple[System, list[_core.StepResult], ObjectBoxLog]:
+def _run(
+    seq: Sequence,
+    keyframe_stats: list[dict[str, int | float]] | None = None,
+    **settings: object,
+) -> tuple[System, list[_core.StepResult], ObjectBoxLog]:
+    """Runs motslam mode over ``seq``; ``keyframe_stats`` collects each keyframe's
+    ``last_mapping_stats()``."""
     system = System(_core.Config(camera=seq.camera, mode="motslam", **settings))
     frontend = OracleFrontend(seq)
     log = ObjectBoxLog()
@@ -36,6 +42,8 @@ def _run(seq: Sequence, **settings: object) -> tuple[System, list[_core.StepResu
         out = system.step(frame)
         log.add(i, frame.detections, out.objects, out.T_wc)
         outs.append(out)
+        if keyframe_stats is not None and out.is_keyframe:
+            keyframe_stats.append(system.last_mapping_stats())
     return system, outs, log
 
 
@@ -227,18 +235,9 @@ def test_tentative_rows_add_first_detections_only(
     assert len(log_on.system.frame) == len(log_off.system.frame) + tentative
 
 
-def _keyframe_stats(seq: Sequence, **settings: object) -> list[dict[str, int | float]]:
-    system = System(_core.Config(camera=seq.camera, mode="motslam", **settings))
-    frontend = OracleFrontend(seq)
-    stats = []
-    for i in range(len(seq)):
-        if system.step(frontend[i]).is_keyframe:
-            stats.append(system.last_mapping_stats())
-    return stats
-
-
 def test_mapping_stats_report_the_object_ba(seq: Sequence) -> None:
-    with_ba = _keyframe_stats(seq)
+    with_ba: list[dict[str, int | float]] = []
+    _run(seq, keyframe_stats=with_ba)
     assert len(with_ba) >= 3
     ran = [s for s in with_ba if s["object_ba_objects"] > 0]
     assert ran, "no keyframe's local BA optimised an object"
@@ -247,6 +246,7 @@ def test_mapping_stats_report_the_object_ba(seq: Sequence) -> None:
         assert s["object_ba_object_poses"] >= s["object_ba_objects"]
         assert s["object_ba_observations"] >= s["object_ba_points"] > 0
     # The plain local BA has no foreground part.
-    without = _keyframe_stats(seq, object_ba=False)
+    without: list[dict[str, int | float]] = []
+    _run(seq, keyframe_stats=without, object_ba=False)
     assert without and all(s["object_ba_objects"] == 0 for s in without)
     assert any(s["ba_seconds"] > 0.0 for s in without)
