@@ -25,10 +25,12 @@ scored against ``label_02`` on the same frames (:func:`motslam.eval.objects.scor
 class Car): KITTI AP_bv and AP_3D (IoU 0.25, Easy / Moderate / Hard, devkit sampling), 3D CLEAR
 MOT (IoU 0.25) and 2D CLEAR MOT (IoU 0.5); the camera APE (Sim(3) and SE(3) aligned, % of the
 path) is scored with :func:`motslam.eval.evaluate_trajectory`. ``--ablation`` runs each input
-three times: object BA off, object BA (the paper), object BA with the detection and smoothness
-priors, and the paper's object BA reporting its points' poses unfused (``object_output_fusion``
-off: the system before the output fusion); ``--variants`` picks some of them. Beside the raw
-input detections, the ablation gives the same raw boxes on the system's rows only
+once per variant of :data:`VARIANTS`: object BA off, object BA (the paper), object BA with the
+detection and smoothness priors, the paper's object BA reporting its points' poses unfused
+(``object_output_fusion`` off: the system before the output fusion) or standing
+detection-posed objects by their last detection (``object_standing_fusion_max_speed`` 0), and
+with tentative rows; ``--variants`` picks some of them. Beside the raw input detections, the
+ablation gives the same raw boxes on the system's rows only
 (:func:`motslam.eval.objects.detections_on_rows`: the system reports confirmed tracks, not a
 track's first detection nor lone false positives), which separates the boxes' quality from the
 rows reported. ``Config.object_detection_depth_sigma`` is set per front-end
@@ -88,6 +90,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # The paper's object BA reporting the points' poses as they are: the system before the
     # output fusion (Config.object_output_fusion), for the side-by-side.
     "object BA (paper), unfused": {"object_ba": True, "object_output_fusion": False},
+    # ... and reporting a standing detection-posed object's last detection as it is, not the
+    # fusion of its detections over time (Config.object_standing_fusion_max_speed).
+    "object BA (paper), no standing fusion": {
+        "object_ba": True,
+        "object_standing_fusion_max_speed": 0.0,
+    },
     # ... and also reporting each track's tentative first detection(s) (SORT and the paper do
     # not), which the raw input has: separates row coverage from box quality.
     "object BA (paper) + tentative rows": {"object_ba": True, "report_tentative_objects": True},

@@ -412,6 +412,10 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
       .def_readwrite("object_detection_depth_sigma", &Config::object_detection_depth_sigma,
                      "Sd of a 3D detection's centre along the ray, fraction of its range "
                      "(0.05 monocular, about 0.02 LiDAR).")
+      .def_readwrite("object_standing_fusion_max_speed",
+                     &Config::object_standing_fusion_max_speed,
+                     "m/s: an object posed from its 3D detection alone whose detected centres "
+                     "move slower reports their fusion over time (parked cars); <= 0: off.")
       .def_readwrite("static_object_max_speed", &Config::static_object_max_speed,
                      "motslam mode: an object whose world centre moves slower than "
                      "max(this, static_object_speed_ratio * camera speed) (m/s) over the "

@@ -45,6 +45,15 @@ bool measured(ObjectPoseSource s) {
          s == ObjectPoseSource::kOptimized;
 }
 
+StandingObjectFusionOptions standing_options(const Config& config) {
+  StandingObjectFusionOptions o;
+  o.depth_sigma = config.object_detection_depth_sigma;
+  o.lateral_ratio = kDetectionLateralRatio;
+  o.min_sigma = kMinDetectionSigma;
+  o.max_speed = config.object_standing_fusion_max_speed;
+  return o;
+}
+
 PoseOptimizerOptions object_pose_options(const Config& config) {
   PoseOptimizerOptions o;
   o.min_inliers = std::max(3, config.object_min_points_pose);
@@ -119,12 +128,16 @@ SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_w
 }
 
 ObjectTracker::ObjectTracker(const Config& config, ObjectMap& objects)
-    : config_(config), objects_(objects), optimizer_(config.camera, object_pose_options(config)) {}
+    : config_(config),
+      objects_(objects),
+      optimizer_(config.camera, object_pose_options(config)),
+      standing_(standing_options(config)) {}
 
 void ObjectTracker::reset() {
   results_.clear();
   smooth_.clear();
   velocity_known_.clear();
+  standing_.clear();
   frame_id_ = -1;
   created_points_ = 0;
 }
@@ -147,6 +160,7 @@ void ObjectTracker::track(const Frame& frame, const cv::Mat& depth,
     objects_.erase_object(id);
     velocity_known_.erase(id);
   }
+  standing_.retain(live);
 
   for (const auto& m : measurements) {
     if (!m.confirmed) continue;
@@ -160,9 +174,17 @@ void ObjectTracker::fuse_outputs(const SE3& T_cw) {
   const SE3 T_wc = T_cw.inverse();
   for (auto& [track_id, r] : results_) {
     r.T_wo_output.reset();
-    if (!config_.object_output_fusion || !r.T_co_detection) continue;
+    if (!r.T_co_detection) continue;
     const ObjectState* object = objects_.find(track_id);
     if (!object || !object->has_pose || object->frame_id != frame_id_) continue;
+    const SE3 T_wo_detection = T_wc * *r.T_co_detection;
+    standing_.add(track_id, object->timestamp, T_wo_detection.translation(), T_wc.translation());
+    if (object->source == ObjectPoseSource::kDetection) {
+      const auto centre = standing_.fused_centre(track_id, T_wc.translation());
+      if (centre) r.T_wo_output = SE3(T_wo_detection.rotation(), *centre);
+      continue;
+    }
+    if (!config_.object_output_fusion) continue;
     if (object->source != ObjectPoseSource::kPoints &&
         object->source != ObjectPoseSource::kOptimized) {
       continue;
@@ -170,7 +192,7 @@ void ObjectTracker::fuse_outputs(const SE3& T_cw) {
     const double scale =
         object->source == ObjectPoseSource::kOptimized ? kOptimizedSigmaScale : 1.0;
     r.T_wo_output = fuse_detection_centre(object->T_wo, object->num_tracked_points,
-                                          T_wc * *r.T_co_detection, T_wc.translation(),
+                                          T_wo_detection, T_wc.translation(),
                                           config_.object_detection_depth_sigma, scale);
   }
 }

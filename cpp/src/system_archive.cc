@@ -95,6 +95,7 @@ void visit_config(C& c, V&& v) {
   v("object_output_fusion", c.object_output_fusion);
   v("report_tentative_objects", c.report_tentative_objects);
   v("object_detection_depth_sigma", c.object_detection_depth_sigma);
+  v("object_standing_fusion_max_speed", c.object_standing_fusion_max_speed);
   v("object_ba", c.object_ba);
   v("object_ba_max_keyframes", c.object_ba_max_keyframes);
   v("object_ba_detection_prior", c.object_ba_detection_prior);
@@ -671,6 +672,16 @@ struct SystemArchive::Saver {
     write_int_set(w, t.velocity_known_);
     w.i64(t.frame_id_);
     w.i32(t.created_points_);
+    w.size(t.standing_.history_.size());
+    for (const auto& [id, h] : t.standing_.history_) {
+      w.i32(id);
+      w.size(h.size());
+      for (const auto& s : h) {
+        w.f64(s.t);
+        write_vector3(w, s.centre);
+        write_vector3(w, s.camera);
+      }
+    }
   }
 
   void sort() {
@@ -1113,6 +1124,20 @@ struct SystemArchive::Loader {
     t.velocity_known_ = read_int_set(r, "object tracker velocities");
     t.frame_id_ = r.i64("object tracker");
     t.created_points_ = r.i32("object tracker");
+    const std::size_t ns = r.count("standing-object history", 12);
+    for (std::size_t k = 0; k < ns; ++k) {
+      const int id = r.i32("standing-object history");
+      const std::size_t nd = r.count("standing-object samples", 56);
+      auto& h = t.standing_.history_[id];
+      for (std::size_t j = 0; j < nd; ++j) {
+        StandingObjectFusion::Sample s;
+        s.t = r.f64("standing-object sample");
+        s.centre = read_vector3(r, "standing-object sample");
+        s.camera = read_vector3(r, "standing-object sample");
+        h.push_back(s);
+      }
+    }
+    if (t.standing_.history_.size() != ns) r.fail("standing-object history", "repeated id");
   }
 
   void sort() {

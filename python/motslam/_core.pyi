@@ -942,6 +942,15 @@ class Config:
         self, arg0: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
+    def object_standing_fusion_max_speed(self) -> float:
+        """
+        m/s: an object posed from its 3D detection alone whose detected centres move slower reports their fusion over time (parked cars); <= 0: off.
+        """
+    @object_standing_fusion_max_speed.setter
+    def object_standing_fusion_max_speed(
+        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+    ) -> None: ...
+    @property
     def object_states(self) -> bool:
         """
         motslam mode: estimate each confirmed track's 3D state (pose, size, velocity, foreground points); False: 2D tracks only.

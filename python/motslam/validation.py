@@ -469,6 +469,10 @@ CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
     "object_smoothness_sigma_translation": (_positive, "a number > 0 (m)"),
     "object_smoothness_sigma_rotation": (_positive, "a number > 0 (rad)"),
     "object_detection_depth_sigma": (_positive, "a number > 0 (fraction of the range)"),
+    "object_standing_fusion_max_speed": (
+        _any_finite,
+        "a finite number (m/s; <= 0 switches it off)",
+    ),
     "static_object_max_speed": (
         _any_finite,
         "a finite number (m/s; <= 0 switches static objects off)",

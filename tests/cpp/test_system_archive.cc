@@ -288,8 +288,8 @@ TEST(SystemArchive, NamesWhatIsWrongWithAFile) {
   EXPECT_NE(error_of(b).find("map.bin: not a motslam map file"), std::string::npos);
   EXPECT_NE(error_of({}).find("not a motslam map file"), std::string::npos);
   b = bytes;
-  b[8] = 2;  // format version 2
-  EXPECT_NE(error_of(b).find("format version 2, this build reads 1"), std::string::npos)
+  b[8] = 3;  // format version 3
+  EXPECT_NE(error_of(b).find("format version 3, this build reads 2"), std::string::npos)
       << error_of(b);
   b.assign(bytes.begin(), bytes.begin() + static_cast<long>(bytes.size() / 2));
   EXPECT_NE(error_of(b).find("truncated"), std::string::npos) << error_of(b);
@@ -337,24 +337,25 @@ TEST(SystemArchive, FilesWriteAtomicallyAndMissingFilesAreIoErrors) {
 #if defined(__GLIBCXX__) && defined(__x86_64__)
 TEST(SystemArchive, SerialisedClassesHaveNoNewMembers) {
   const char* kHint = " changed: serialise its new member in system_archive.cc, then update the size";
-  EXPECT_EQ(sizeof(Config), 576U) << "Config" << kHint;
+  EXPECT_EQ(sizeof(Config), 584U) << "Config" << kHint;
   EXPECT_EQ(sizeof(Frame), 448U) << "Frame" << kHint;
   EXPECT_EQ(sizeof(KeyFrame), 608U) << "KeyFrame" << kHint;
   EXPECT_EQ(sizeof(MapPoint), 280U) << "MapPoint" << kHint;
   EXPECT_EQ(sizeof(Map), 120U) << "Map" << kHint;
-  EXPECT_EQ(sizeof(Tracker), 2544U) << "Tracker" << kHint;
-  EXPECT_EQ(sizeof(LocalMapper), 688U) << "LocalMapper" << kHint;
+  EXPECT_EQ(sizeof(Tracker), 2560U) << "Tracker" << kHint;
+  EXPECT_EQ(sizeof(LocalMapper), 696U) << "LocalMapper" << kHint;
   EXPECT_EQ(sizeof(LocalMappingStats), 72U) << "LocalMappingStats" << kHint;
   EXPECT_EQ(sizeof(ObjectMap), 104U) << "ObjectMap" << kHint;
   EXPECT_EQ(sizeof(ObjectState), 368U) << "ObjectState" << kHint;
   EXPECT_EQ(sizeof(ObjectPoint), 216U) << "ObjectPoint" << kHint;
-  EXPECT_EQ(sizeof(ObjectTracker), 816U) << "ObjectTracker" << kHint;
+  EXPECT_EQ(sizeof(ObjectTracker), 944U) << "ObjectTracker" << kHint;
   EXPECT_EQ(sizeof(ObjectFrameResult), 288U) << "ObjectFrameResult" << kHint;
   EXPECT_EQ(sizeof(SortTracker), 64U) << "SortTracker" << kHint;
   EXPECT_EQ(sizeof(Track), 80U) << "Track" << kHint;
   EXPECT_EQ(sizeof(StaticObjectClassifier), 80U) << "StaticObjectClassifier" << kHint;
+  EXPECT_EQ(sizeof(StandingObjectFusion), 120U) << "StandingObjectFusion" << kHint;
   EXPECT_EQ(sizeof(Detections), 160U) << "Detections" << kHint;
-  EXPECT_EQ(sizeof(System), 1008U) << "System" << kHint;
+  EXPECT_EQ(sizeof(System), 1016U) << "System" << kHint;
 }
 #endif
 

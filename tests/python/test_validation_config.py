@@ -126,6 +126,7 @@ BAD: list[tuple[str, float]] = [
     ("object_smoothness_sigma_translation", math.inf),
     ("object_smoothness_sigma_rotation", 0.0),
     ("object_detection_depth_sigma", 0.0),
+    ("object_standing_fusion_max_speed", math.inf),
     ("static_object_max_speed", math.nan),
     ("static_object_speed_ratio", -0.1),
     ("static_object_window", 0.0),

@@ -189,6 +189,11 @@ struct Config {
   /// range (across the ray: a fifth of it; at least 0.05 m each). 0.05: the monocular level of
   /// DESIGN section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer 0.02.
   double object_detection_depth_sigma = 0.05;
+  /// The reported centre of an object posed from its 3D detection alone (too few points, as
+  /// far cars): while its detected centres so far move slower than this (m/s, least squares),
+  /// all of them fused by their uncertainties in the world frame (StandingObjectFusion: parked
+  /// cars); its last detection otherwise. <= 0: always the last detection.
+  double object_standing_fusion_max_speed = 4.0;
   /// Static objects (parked cars): an object whose world centre (from its own foreground
   /// points or the object BA) moved slower than max(static_object_max_speed,
   /// static_object_speed_ratio * camera speed) over the last static_object_window seconds

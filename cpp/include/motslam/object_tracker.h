@@ -25,6 +25,7 @@
 #include "motslam/object_map.h"
 #include "motslam/pose_optimizer.h"
 #include "motslam/se3.h"
+#include "motslam/standing_object_fusion.h"
 
 namespace motslam {
 
@@ -134,7 +135,10 @@ class ObjectTracker {
   /// detections with the same covariance, was tried first on the dumped rows of seed 0 and
   /// dropped: the detections' errors are correlated over frames (AR(1) 0.71), so it averaged
   /// little and lagged; parked AP_bv 72.2/60.8/57.2 -> 67.2/64.6/56.8, urban detection-posed
-  /// rows' median centre error 1.24 -> 1.39 m.)
+  /// rows' median centre error 1.24 -> 1.39 m.) Every object's detected centre also joins its
+  /// StandingObjectFusion history; an object posed from its detection alone whose history
+  /// stands still (object_standing_fusion_max_speed > 0) reports the detection's rotation at
+  /// the fused centre of all its detections (standing_object_fusion.h).
   void fuse_outputs(const SE3& T_cw);
 
   /// Forgets the per-frame results and velocity history (the ObjectMap is reset by its owner).
@@ -161,6 +165,7 @@ class ObjectTracker {
   std::map<int, ObjectFrameResult> results_;
   std::vector<bool> smooth_;
   std::set<int> velocity_known_;  // objects with a measured velocity (the first is not smoothed)
+  StandingObjectFusion standing_;  // every object's detected centres, for fuse_outputs
   long frame_id_ = -1;
   int created_points_ = 0;
 };

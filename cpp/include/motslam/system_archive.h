@@ -49,14 +49,15 @@ class ArchiveIoError : public std::runtime_error {
 
 class SystemArchive {
  public:
-  static constexpr std::uint32_t kFormatVersion = 1;
+  /// 2: adds the object tracker's standing-object history (1 is refused).
+  static constexpr std::uint32_t kFormatVersion = 2;
   static constexpr char kMagic[8] = {'M', 'O', 'T', 'S', 'L', 'A', 'M', '\0'};
 
   /// The file's bytes for the system's current state (waits for a running step).
   static std::vector<std::uint8_t> serialize(const System& system);
   /// A new System from serialize()'s bytes. Throws ArchiveError (a std::invalid_argument)
   /// naming `name` and what is wrong: "not a motslam map file", "format version N, this build
-  /// reads 1", truncated, checksum mismatch, or inconsistent content.
+  /// reads 2", truncated, checksum mismatch, or inconsistent content.
   static std::unique_ptr<System> deserialize(const std::uint8_t* data, std::size_t size,
                                              const std::string& name = "<memory>");
 
