@@ -5,6 +5,7 @@
     python examples/eval_objects.py --scenarios --replay 0000 --replay-frames 100 \\
         --detector oracle pointrcnn
     python examples/eval_objects.py --scenarios dense --ablation
+    python examples/eval_objects.py --scenarios urban parked --replay 0003 --seeds 0 1 2 3 4
     python examples/eval_objects.py --scenarios parked --depth gt     # exact depth (diagnostic)
 
 For each input (a synthetic scenario of :mod:`motslam.sim`, or a ``replay`` of a KITTI tracking
@@ -36,10 +37,12 @@ track's first detection nor lone false positives), which separates the boxes' qu
 rows reported. ``Config.object_detection_depth_sigma`` is set per front-end
 (:data:`DETECTION_DEPTH_SIGMA`). ``--depth gt`` feeds the exact depth instead of the BTS-like
 one, which separates the object engine's own error from the depth network's. Rendered inputs
-are cached in ``--workdir``. Tables are markdown; ``--json`` writes every figure. The last
-tables give, per run, the system's rows by ``pose_source`` with their median centre error (m,
-against the matched ground truth), and the object-BA time per keyframe when the engine
-reports it.
+are cached in ``--workdir``. With several ``--seeds``, each input is run once per seed (input
+and front-end noise) and the table adds its AP pooled over the seeds (KITTI scores a set, not
+a mean of per-sequence APs), beside the raw boxes on the system's rows. Tables are markdown;
+``--json`` writes every figure. The last tables give, per run, the system's rows by
+``pose_source`` with their median centre error (m, against the matched ground truth), and the
+object-BA time per keyframe when the engine reports it.
 """
 
 from __future__ import annotations
@@ -126,11 +129,17 @@ class Run:
     step_s: list[float] = field(default_factory=list)
     #: (number of objects in the BA, seconds) of each keyframe's object BA, when reported.
     object_ba: list[tuple[int, float]] = field(default_factory=list)
+    #: The input (scenario or replay) and seed; ``name`` adds the seed when there are several.
+    input: str = ""
+    seed: int = 0
 
 
-def sequence_folder(workdir: Path, name: str, frames: int, args: argparse.Namespace) -> Sequence:
-    """The rendered input ``name`` (a scenario or ``replay:NNNN``), cached in ``workdir``."""
-    tag = f"{name.replace(':', '_')}_f{frames}_s{args.seed}_{args.width}x{args.height}"
+def sequence_folder(
+    workdir: Path, name: str, frames: int, args: argparse.Namespace, seed: int
+) -> Sequence:
+    """The rendered input ``name`` (a scenario or ``replay:NNNN``) of ``seed``, cached in
+    ``workdir``."""
+    tag = f"{name.replace(':', '_')}_f{frames}_s{seed}_{args.width}x{args.height}"
     root = workdir / tag
     if not (root / "poses.txt").is_file():
         if name.startswith("replay:"):
@@ -140,7 +149,7 @@ def sequence_folder(workdir: Path, name: str, frames: int, args: argparse.Namesp
                 "replay",
                 root,
                 frames=frames,
-                seed=args.seed,
+                seed=seed,
                 width=args.width,
                 height=args.height,
                 kitti_root=KITTI,
@@ -148,7 +157,7 @@ def sequence_folder(workdir: Path, name: str, frames: int, args: argparse.Namesp
             )
         else:
             motslam.sim.generate(
-                name, root, frames=frames, seed=args.seed, width=args.width, height=args.height
+                name, root, frames=frames, seed=seed, width=args.width, height=args.height
             )
     return Sequence(root)
 
@@ -276,22 +285,47 @@ def object_table(runs: SequenceABC[Run], key: str) -> list[str]:
         lines.append(score_row(label, "system", {r.name: (r.gt, r.system)}))
         lines.append(score_row(label, "raw detections", {r.name: (r.gt, r.detections)}))
     if key == "input":
+        groups: list[tuple[str, list[Run]]] = []
+        seeds = sorted({r.seed for r in runs})
+        if len(seeds) > 1:  # each input over its seeds, as KITTI scores a set: pooled rows
+            for name in dict.fromkeys(r.input for r in runs):
+                for det in DETECTORS:
+                    mine = [r for r in runs if r.input == name and r.detector == det]
+                    if len(mine) > 1:
+                        groups.append((f"{name} [{det}], {len(mine)} seeds", mine))
         for det in DETECTORS:
             mine = [r for r in runs if r.detector == det]
             if len(mine) > 1:
-                lines.append(
-                    score_row(
-                        f"overall [{det}]", "system", {r.name: (r.gt, r.system) for r in mine}
-                    )
-                )
-                lines.append(
-                    score_row(
-                        f"overall [{det}]",
-                        "raw detections",
-                        {r.name: (r.gt, r.detections) for r in mine},
-                    )
-                )
+                groups.append((f"overall [{det}]", mine))
+        for label, mine in groups:
+            lines += pooled_rows(label, mine)
     return lines
+
+
+def pooled_ablation_table(runs: SequenceABC[Run]) -> list[str]:
+    """Per input and front-end, then over all inputs: each variant's AP pooled over the seeds,
+    with the raw detections and the raw boxes on the default variant's rows."""
+    lines = [HEADER.format("input, variant")]
+    keys = [(r.input, r.detector) for r in runs]
+    keys += [("overall", det) for det in dict.fromkeys(r.detector for r in runs)]
+    for name, det in dict.fromkeys(keys):
+        mine = [r for r in runs if r.detector == det and name in ("overall", r.input)]
+        for variant in dict.fromkeys(r.variant for r in mine):
+            pairs = {r.name: (r.gt, r.system) for r in mine if r.variant == variant}
+            lines.append(score_row(f"{name} [{det}]", variant, pairs))
+        paper = [r for r in mine if r.variant == DEFAULT_VARIANT] or mine
+        lines += pooled_rows(f"{name} [{det}]", paper)[1:]
+    return lines
+
+
+def pooled_rows(label: str, runs: SequenceABC[Run]) -> list[str]:
+    """System, raw detections and raw boxes on the system's rows, pooled over ``runs``."""
+    on_rows = {r.name: (r.gt, detections_on_rows(r.system, r.detections)) for r in runs}
+    return [
+        score_row(label, "system", {r.name: (r.gt, r.system) for r in runs}),
+        score_row(label, "raw detections", {r.name: (r.gt, r.detections) for r in runs}),
+        score_row(label, "raw, system's rows", on_rows),
+    ]
 
 
 def camera_table(runs: SequenceABC[Run]) -> list[str]:
@@ -357,6 +391,8 @@ def summary(run: Run) -> dict[str, Any]:
     """Every figure of a run (for ``--json``)."""
     return {
         "name": run.name,
+        "input": run.input,
+        "seed": run.seed,
         "detector": run.detector,
         "variant": run.variant,
         "frames": run.frames,
@@ -389,7 +425,16 @@ def main(argv: SequenceABC[str] | None = None) -> int:
         help="KITTI tracking sequences to replay (e.g. 0000 0003)",
     )
     p.add_argument("--replay-frames", type=int, default=100)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--seeds",
+        "--seed",
+        dest="seeds",
+        nargs="+",
+        type=int,
+        default=[0],
+        help="seeds of the inputs and front-end noise; with several, the tables add each "
+        "input's AP pooled over its seeds",
+    )
     p.add_argument("--width", type=int, default=1242)
     p.add_argument("--height", type=int, default=375)
     p.add_argument(
@@ -441,21 +486,24 @@ def main(argv: SequenceABC[str] | None = None) -> int:
     args.workdir.mkdir(parents=True, exist_ok=True)
 
     runs: list[Run] = []
-    for name, frames in inputs:
-        t = time.perf_counter()
-        seq = sequence_folder(args.workdir, name, frames, args)
-        print(
-            f"input {name}: {len(seq)} frames {args.width}x{args.height} "
-            f"(rendered/loaded in {time.perf_counter() - t:.1f} s)",
-            flush=True,
-        )
-        for det in args.detector:
-            if det == "pointrcnn" and not name.startswith("replay:"):
-                continue
-            for variant in variants:
-                run = run_one(seq, name, det, variant, args.seed, args.depth)
-                print(f"  {name} [{det}] {variant}: {run.wall_s:.1f} s", flush=True)
-                runs.append(run)
+    for seed in dict.fromkeys(args.seeds):
+        for name, frames in inputs:
+            t = time.perf_counter()
+            seq = sequence_folder(args.workdir, name, frames, args, seed)
+            label = f"{name} s{seed}" if len(set(args.seeds)) > 1 else name
+            print(
+                f"input {label}: {len(seq)} frames {args.width}x{args.height} "
+                f"(rendered/loaded in {time.perf_counter() - t:.1f} s)",
+                flush=True,
+            )
+            for det in args.detector:
+                if det == "pointrcnn" and not name.startswith("replay:"):
+                    continue
+                for variant in variants:
+                    run = run_one(seq, label, det, variant, seed, args.depth)
+                    run.input, run.seed = name, seed
+                    print(f"  {label} [{det}] {variant}: {run.wall_s:.1f} s", flush=True)
+                    runs.append(run)
 
     print("\n## Objects (class Car): system vs raw input detections, same frames\n")
     if args.ablation:
@@ -476,6 +524,9 @@ def main(argv: SequenceABC[str] | None = None) -> int:
                     score_row("(input)", "raw, system's rows", {name: (first.gt, on_rows)})
                 )
                 print("\n".join(lines) + "\n")
+        if len(set(args.seeds)) > 1:
+            print("### Ablation pooled over the seeds\n")
+            print("\n".join(pooled_ablation_table(runs)) + "\n")
     else:
         print("\n".join(object_table(runs, "input")) + "\n")
     print("## Camera\n")
