@@ -14,10 +14,15 @@
 // track jumped to another car). The centre is reported fused only while the history's
 // least-squares speed is below max_speed.
 //
-// Measured on dumped runs (oracle inputs, urban, parked, dense, highway and replay 0003, seeds 0
-// and 1, pooled KITTI AP over the 10 runs): AP_bv E/M/H 78.9/64.3/60.3 -> 81.8/72.4/65.3 and
-// AP_3D 77.7/60.4/56.8 -> 78.9/68.7/62.0. Without the drift term, Easy fell (near cars mix in
-// old detections from a drifted camera); without the gate, Moderate gained 3 points less.
+// Measured with the oracle inputs on urban, parked, dense, highway, static and replay 0003, KITTI
+// AP pooled over the 18 runs of seeds 2-4 (seeds 0 and 1 chose the settings), against this off:
+// AP_bv E/M/H 76.4/59.7/55.8 -> 78.9/64.2/59.9, AP_3D 72.3/57.7/54.4 -> 77.2/62.6/58.8 (raw
+// input detections 74.1/58.6/55.2 and 72.1/56.7/53.6). The settings, tried on the runs of seeds
+// 0 and 1 replayed offline (pooled AP_bv): without the gate Moderate gains 2.6 points less; a
+// speed bound of 2 m/s gains 0.7-3.5 points less than 4 m/s; a plain mean instead of the
+// information weighting loses Easy (near cars' good detections drown among far ones). The drift
+// term changed those runs by 0.1-0.2 points only; the drift it models is real (fusing with the
+// ground-truth camera poses instead gained 1.3 more Easy points) and grows with longer drives.
 #include <deque>
 #include <map>
 #include <optional>
