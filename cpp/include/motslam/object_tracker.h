@@ -128,17 +128,19 @@ class ObjectTracker {
   /// the keyframe's local BA when the frame made one) and the object BA has run. Per object of
   /// the frame with a detection and a pose from its points or the object BA
   /// (object_output_fusion on): T_wo_output = fuse_detection_centre(T_wo, num_tracked_points,
-  /// T_cw^-1 T_co_detection, camera centre, object_detection_depth_sigma). Objects posed from
-  /// their detection alone report it as it is (their output is the detection). Changes no
-  /// state: the points, the keyframe poses and the next prediction keep the object's own T_wo.
+  /// T_cw^-1 T_co_detection, camera centre, object_detection_depth_sigma). Every object's
+  /// detected centre T_cw^-1 T_co_detection also joins its StandingObjectFusion history; an
+  /// object posed from its detection alone reports the detection's rotation at the fused centre
+  /// of that history while it stands still (object_standing_fusion_max_speed > 0;
+  /// standing_object_fusion.h), the detection as it is otherwise. The objects' own states are
+  /// untouched: the points, the keyframe poses and the next prediction keep their T_wo.
   /// (A constant-velocity Kalman filter in the world frame on every object's centre and yaw,
   /// detections with the same covariance, was tried first on the dumped rows of seed 0 and
   /// dropped: the detections' errors are correlated over frames (AR(1) 0.71), so it averaged
   /// little and lagged; parked AP_bv 72.2/60.8/57.2 -> 67.2/64.6/56.8, urban detection-posed
-  /// rows' median centre error 1.24 -> 1.39 m.) Every object's detected centre also joins its
-  /// StandingObjectFusion history; an object posed from its detection alone whose history
-  /// stands still (object_standing_fusion_max_speed > 0) reports the detection's rotation at
-  /// the fused centre of all its detections (standing_object_fusion.h).
+  /// rows' median centre error 1.24 -> 1.39 m. Averaging the standing objects' yaw as well
+  /// was tried with the standing fusion, offline on seeds 0 and 1, and dropped: pooled AP_bv
+  /// 81.8/72.4/65.3 -> 81.3/70.0/65.2.)
   void fuse_outputs(const SE3& T_cw);
 
   /// Forgets the per-frame results and velocity history (the ObjectMap is reset by its owner).
