@@ -485,12 +485,13 @@ def main(argv: SequenceABC[str] | None = None) -> int:
         args.ablation = True
     args.workdir.mkdir(parents=True, exist_ok=True)
 
+    several_seeds = len(set(args.seeds)) > 1
     runs: list[Run] = []
     for seed in dict.fromkeys(args.seeds):
         for name, frames in inputs:
             t = time.perf_counter()
             seq = sequence_folder(args.workdir, name, frames, args, seed)
-            label = f"{name} s{seed}" if len(set(args.seeds)) > 1 else name
+            label = f"{name} s{seed}" if several_seeds else name
             print(
                 f"input {label}: {len(seq)} frames {args.width}x{args.height} "
                 f"(rendered/loaded in {time.perf_counter() - t:.1f} s)",
@@ -524,7 +525,7 @@ def main(argv: SequenceABC[str] | None = None) -> int:
                     score_row("(input)", "raw, system's rows", {name: (first.gt, on_rows)})
                 )
                 print("\n".join(lines) + "\n")
-        if len(set(args.seeds)) > 1:
+        if several_seeds:
             print("### Ablation pooled over the seeds\n")
             print("\n".join(pooled_ablation_table(runs)) + "\n")
     else:

@@ -113,13 +113,12 @@ SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_w
   const double range = ray_w.norm();
   if (!(range > 0.0) || !(depth_sigma > 0.0) || !(points_sigma_scale > 0.0)) return T_wo_points;
   const Eigen::Vector3d u = ray_w / range;
-  const double s_along = std::max(depth_sigma * range, kMinDetectionSigma);
-  const double s_across =
-      std::max(depth_sigma * kDetectionLateralRatio * range, kMinDetectionSigma);
+  const DetectionCentreSigmas sd =
+      detection_centre_sigmas(range, depth_sigma, kDetectionLateralRatio, kMinDetectionSigma);
   const Eigen::Matrix3d uu = u * u.transpose();
   // Information matrices: the detection's, anisotropic about the ray; the points', isotropic.
   const Eigen::Matrix3d W_d =
-      uu / (s_along * s_along) + (Eigen::Matrix3d::Identity() - uu) / (s_across * s_across);
+      uu / (sd.along * sd.along) + (Eigen::Matrix3d::Identity() - uu) / (sd.across * sd.across);
   const double s_p = points_sigma_scale * (kPointsSigma + kPointsSigmaRange * range) *
                      std::sqrt(kPointsSigmaCount / std::max(1, num_points));
   const Eigen::Matrix3d W_p = Eigen::Matrix3d::Identity() / (s_p * s_p);

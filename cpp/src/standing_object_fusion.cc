@@ -7,19 +7,26 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include "motslam/least_squares_slope.h"
+
 namespace motslam {
+
+DetectionCentreSigmas detection_centre_sigmas(double range, double depth_sigma,
+                                              double lateral_ratio, double min_sigma) {
+  return {std::max(depth_sigma * range, min_sigma),
+          std::max(depth_sigma * lateral_ratio * range, min_sigma)};
+}
 
 Eigen::Matrix3d StandingObjectFusion::covariance(const Sample& s,
                                                  const Eigen::Vector3d& camera_w) const {
   const Eigen::Vector3d ray = s.centre - s.camera;
   const double range = ray.norm();
-  const double s_along = std::max(options_.depth_sigma * range, options_.min_sigma);
-  const double s_across =
-      std::max(options_.depth_sigma * options_.lateral_ratio * range, options_.min_sigma);
+  const DetectionCentreSigmas sd = detection_centre_sigmas(
+      range, options_.depth_sigma, options_.lateral_ratio, options_.min_sigma);
   const double s_drift = options_.drift_ratio * (s.camera - camera_w).norm();
   Eigen::Matrix3d uu = Eigen::Matrix3d::Zero();
   if (range > 0.0) uu = (ray / range) * (ray / range).transpose();
-  return s_along * s_along * uu + s_across * s_across * (Eigen::Matrix3d::Identity() - uu) +
+  return sd.along * sd.along * uu + sd.across * sd.across * (Eigen::Matrix3d::Identity() - uu) +
          s_drift * s_drift * Eigen::Matrix3d::Identity();
 }
 
@@ -55,24 +62,11 @@ void StandingObjectFusion::add(int track_id, double t, const Eigen::Vector3d& ce
 
 std::optional<double> StandingObjectFusion::speed(int track_id) const {
   const auto it = history_.find(track_id);
-  if (it == history_.end() || it->second.size() < 2) return std::nullopt;
-  const std::deque<Sample>& h = it->second;
-  double t_mean = 0.0;
-  Eigen::Vector3d c_mean = Eigen::Vector3d::Zero();
-  for (const Sample& s : h) {
-    t_mean += s.t;
-    c_mean += s.centre;
-  }
-  t_mean /= static_cast<double>(h.size());
-  c_mean /= static_cast<double>(h.size());
-  double stt = 0.0;
-  Eigen::Vector3d stc = Eigen::Vector3d::Zero();
-  for (const Sample& s : h) {
-    stt += (s.t - t_mean) * (s.t - t_mean);
-    stc += (s.t - t_mean) * (s.centre - c_mean);
-  }
-  if (!(stt > 0.0)) return std::nullopt;
-  return (stc / stt).norm();
+  if (it == history_.end()) return std::nullopt;
+  const auto v = least_squares_slope(
+      it->second, [](const Sample& s) { return s.t; }, [](const Sample& s) { return s.centre; });
+  if (!v) return std::nullopt;
+  return v->norm();
 }
 
 std::optional<Eigen::Vector3d> StandingObjectFusion::fused_centre(

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <iterator>
 
+#include "motslam/least_squares_slope.h"
+
 namespace motslam {
 
 void StaticObjectClassifier::add(int track_id, double t, const Eigen::Vector3d& centre_w,
@@ -26,28 +28,12 @@ bool StaticObjectClassifier::speeds(int track_id, double* object_speed,
   const std::deque<Sample>& h = it->second;
   if (static_cast<int>(h.size()) < std::max(2, options_.min_samples)) return false;
   if (h.back().t - h.front().t < 0.5 * options_.window_seconds) return false;
-  double t_mean = 0.0;
-  Eigen::Vector3d o_mean = Eigen::Vector3d::Zero(), c_mean = Eigen::Vector3d::Zero();
-  for (const Sample& s : h) {
-    t_mean += s.t;
-    o_mean += s.object;
-    c_mean += s.camera;
-  }
-  const double n = static_cast<double>(h.size());
-  t_mean /= n;
-  o_mean /= n;
-  c_mean /= n;
-  double stt = 0.0;
-  Eigen::Vector3d sto = Eigen::Vector3d::Zero(), stc = Eigen::Vector3d::Zero();
-  for (const Sample& s : h) {
-    const double dt = s.t - t_mean;
-    stt += dt * dt;
-    sto += dt * (s.object - o_mean);
-    stc += dt * (s.camera - c_mean);
-  }
-  if (!(stt > 0.0)) return false;
-  *object_speed = (sto / stt).norm();
-  *camera_speed = (stc / stt).norm();
+  const auto time = [](const Sample& s) { return s.t; };
+  const auto v_object = least_squares_slope(h, time, [](const Sample& s) { return s.object; });
+  const auto v_camera = least_squares_slope(h, time, [](const Sample& s) { return s.camera; });
+  if (!v_object || !v_camera) return false;
+  *object_speed = v_object->norm();
+  *camera_speed = v_camera->norm();
   return true;
 }
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <set>
@@ -265,6 +266,49 @@ Eigen::Vector3d read_vector3(ArchiveReader& r, const char* what) {
   v.y() = r.f64(what);
   v.z() = r.f64(what);
   return v;
+}
+
+// Per-track histories of timed samples that carry two 3D vectors (the static-object
+// classifier's and the standing-object fusion's): their count, then per track its id, its
+// sample count and the samples (t, *a, *b).
+template <class Sample>
+void write_timed_histories(ArchiveWriter& w, const std::map<int, std::deque<Sample>>& histories,
+                           Eigen::Vector3d Sample::*a, Eigen::Vector3d Sample::*b) {
+  w.size(histories.size());
+  for (const auto& [id, h] : histories) {
+    w.i32(id);
+    w.size(h.size());
+    for (const Sample& s : h) {
+      w.f64(s.t);
+      write_vector3(w, s.*a);
+      write_vector3(w, s.*b);
+    }
+  }
+}
+
+/// write_timed_histories' inverse; errors name `history`, `samples` (a track's count) and
+/// `sample`.
+template <class Sample>
+std::map<int, std::deque<Sample>> read_timed_histories(ArchiveReader& r, const char* history,
+                                                       const char* samples, const char* sample,
+                                                       Eigen::Vector3d Sample::*a,
+                                                       Eigen::Vector3d Sample::*b) {
+  std::map<int, std::deque<Sample>> out;
+  const std::size_t n = r.count(history, 12);
+  for (std::size_t k = 0; k < n; ++k) {
+    const int id = r.i32(history);
+    const std::size_t ns = r.count(samples, 56);
+    std::deque<Sample>& h = out[id];
+    for (std::size_t j = 0; j < ns; ++j) {
+      Sample s;
+      s.t = r.f64(sample);
+      s.*a = read_vector3(r, sample);
+      s.*b = read_vector3(r, sample);
+      h.push_back(s);
+    }
+  }
+  if (out.size() != n) r.fail(history, "repeated id");
+  return out;
 }
 
 // Messages quote bytes of the file (a setting's name): a corrupt one must not make the message
@@ -672,16 +716,8 @@ struct SystemArchive::Saver {
     write_int_set(w, t.velocity_known_);
     w.i64(t.frame_id_);
     w.i32(t.created_points_);
-    w.size(t.standing_.history_.size());
-    for (const auto& [id, h] : t.standing_.history_) {
-      w.i32(id);
-      w.size(h.size());
-      for (const auto& s : h) {
-        w.f64(s.t);
-        write_vector3(w, s.centre);
-        write_vector3(w, s.camera);
-      }
-    }
+    write_timed_histories(w, t.standing_.history_, &StandingObjectFusion::Sample::centre,
+                          &StandingObjectFusion::Sample::camera);
   }
 
   void sort() {
@@ -708,17 +744,9 @@ struct SystemArchive::Saver {
   }
 
   void static_objects() {
-    const StaticObjectClassifier& c = sys.static_objects_;
-    w.size(c.history_.size());
-    for (const auto& [id, h] : c.history_) {
-      w.i32(id);
-      w.size(h.size());
-      for (const auto& s : h) {
-        w.f64(s.t);
-        write_vector3(w, s.object);
-        write_vector3(w, s.camera);
-      }
-    }
+    write_timed_histories(w, sys.static_objects_.history_,
+                          &StaticObjectClassifier::Sample::object,
+                          &StaticObjectClassifier::Sample::camera);
   }
 
   void system() {
@@ -1124,20 +1152,9 @@ struct SystemArchive::Loader {
     t.velocity_known_ = read_int_set(r, "object tracker velocities");
     t.frame_id_ = r.i64("object tracker");
     t.created_points_ = r.i32("object tracker");
-    const std::size_t ns = r.count("standing-object history", 12);
-    for (std::size_t k = 0; k < ns; ++k) {
-      const int id = r.i32("standing-object history");
-      const std::size_t nd = r.count("standing-object samples", 56);
-      auto& h = t.standing_.history_[id];
-      for (std::size_t j = 0; j < nd; ++j) {
-        StandingObjectFusion::Sample s;
-        s.t = r.f64("standing-object sample");
-        s.centre = read_vector3(r, "standing-object sample");
-        s.camera = read_vector3(r, "standing-object sample");
-        h.push_back(s);
-      }
-    }
-    if (t.standing_.history_.size() != ns) r.fail("standing-object history", "repeated id");
+    t.standing_.history_ = read_timed_histories(
+        r, "standing-object history", "standing-object samples", "standing-object sample",
+        &StandingObjectFusion::Sample::centre, &StandingObjectFusion::Sample::camera);
   }
 
   void sort() {
@@ -1167,21 +1184,9 @@ struct SystemArchive::Loader {
   }
 
   void static_objects() {
-    StaticObjectClassifier& c = sys.static_objects_;
-    const std::size_t n = r.count("static-object history", 12);
-    for (std::size_t k = 0; k < n; ++k) {
-      const int id = r.i32("static-object history");
-      const std::size_t ns = r.count("static-object samples", 56);
-      auto& h = c.history_[id];
-      for (std::size_t j = 0; j < ns; ++j) {
-        StaticObjectClassifier::Sample s;
-        s.t = r.f64("static-object sample");
-        s.object = read_vector3(r, "static-object sample");
-        s.camera = read_vector3(r, "static-object sample");
-        h.push_back(s);
-      }
-    }
-    if (c.history_.size() != n) r.fail("static-object history", "repeated id");
+    sys.static_objects_.history_ = read_timed_histories(
+        r, "static-object history", "static-object samples", "static-object sample",
+        &StaticObjectClassifier::Sample::object, &StaticObjectClassifier::Sample::camera);
   }
 
   void system() {

@@ -223,8 +223,8 @@ struct Config {
   /// 7.8 m locks onto the wrong facade period (test_system_recovery.py::
   /// test_sudden_large_motion_is_found: 6.4 m error, 0.10 m off), and 3 skipped frames in
   /// motslam mode end 0.74 m off, against 0.47 m without the skip (0.2 m more allowed). Camera
-  /// APE with it on (60 frames, seeds 0-4, both modes fusing; examples/eval_motslam_vs_rgbd.py
-  /// --seeds 0 1 2 3 4 --set fuse_points=true, beside a baseline run with it on): motslam
+  /// APE with it on (60 frames, seeds 0-4, both modes fusing: examples/eval_motslam_vs_rgbd.py
+  /// --seeds 0 1 2 3 4 on a build with this default flipped, as --set reaches motslam only):
   /// mixed (parked Sim3 % of path 0.27 0.17 0.40 0.13 0.21, off 0.25 0.21 0.47 0.11 0.17), the
   /// rgbd baseline better on parked seed 2 (0.16 against 0.38).
   bool fuse_points = false;

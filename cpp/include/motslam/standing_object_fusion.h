@@ -32,6 +32,16 @@
 
 namespace motslam {
 
+/// The sd (m) of a 3D detection's centre along its viewing ray and across it at `range`:
+/// depth_sigma * range, and lateral_ratio of that across, each at least min_sigma. Shared by
+/// the single-frame output fusion (fuse_detection_centre) and StandingObjectFusion.
+struct DetectionCentreSigmas {
+  double along;
+  double across;
+};
+DetectionCentreSigmas detection_centre_sigmas(double range, double depth_sigma,
+                                              double lateral_ratio, double min_sigma);
+
 struct StandingObjectFusionOptions {
   /// sd of a detection's centre along its ray, as a fraction of the range
   /// (Config::object_detection_depth_sigma); across the ray lateral_ratio of it.
