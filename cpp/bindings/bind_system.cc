@@ -17,7 +17,7 @@
 #include "bindings.h"
 #include "motslam/config.h"
 #include "motslam/system.h"
-#include "motslam/system_archive.h"
+#include "motslam/io/system_archive.h"
 #include "numpy_views.h"
 
 namespace motslam::bindings {

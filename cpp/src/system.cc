@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "motslam/box3d.h"
-#include "motslam/keypoint_labels.h"
+#include "motslam/geometry/box3d.h"
+#include "motslam/objects/keypoint_labels.h"
 
 namespace motslam {
 

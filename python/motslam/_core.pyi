@@ -538,7 +538,7 @@ class SortTracker:
     SORT multi-object tracker of 2D boxes: a Kalman filter per track on [u, v, s, r, du, dv, ds],
     Hungarian assignment on 1 - IoU with an IoU gate, tracks erased after more than max_age frames
     unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
-    cpp/include/motslam/sort_tracker.h for the exact rules.
+    cpp/include/motslam/objects/sort_tracker.h for the exact rules.
     """
     def __init__(self, config: SortConfig = ...) -> None: ...
     def reset(self) -> None:

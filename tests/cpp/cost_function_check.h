@@ -18,7 +18,7 @@
 
 #include <Eigen/Core>
 
-#include "motslam/se3_manifold.h"
+#include "motslam/optimization/se3_manifold.h"
 
 namespace motslam::testing {
 

@@ -9,8 +9,8 @@
 #include <random>
 #include <vector>
 
-#include "motslam/camera.h"
-#include "motslam/se3.h"
+#include "motslam/geometry/camera.h"
+#include "motslam/geometry/se3.h"
 
 namespace motslam::testing {
 

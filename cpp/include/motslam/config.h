@@ -5,9 +5,9 @@
 
 #include <string>
 
-#include "motslam/camera.h"
-#include "motslam/orb_extractor.h"
-#include "motslam/sort_tracker.h"
+#include "motslam/geometry/camera.h"
+#include "motslam/features/orb_extractor.h"
+#include "motslam/objects/sort_tracker.h"
 
 namespace motslam {
 

@@ -13,15 +13,15 @@
 #include <opencv2/core.hpp>
 
 #include "motslam/config.h"
-#include "motslam/local_mapper.h"
-#include "motslam/map.h"
-#include "motslam/object_map.h"
-#include "motslam/object_tracker.h"
-#include "motslam/orb_extractor.h"
-#include "motslam/se3.h"
-#include "motslam/sort_tracker.h"
-#include "motslam/static_objects.h"
-#include "motslam/tracker.h"
+#include "motslam/slam/local_mapper.h"
+#include "motslam/map/map.h"
+#include "motslam/map/object_map.h"
+#include "motslam/objects/object_tracker.h"
+#include "motslam/features/orb_extractor.h"
+#include "motslam/geometry/se3.h"
+#include "motslam/objects/sort_tracker.h"
+#include "motslam/objects/static_objects.h"
+#include "motslam/slam/tracker.h"
 
 namespace motslam {
 

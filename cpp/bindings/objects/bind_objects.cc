@@ -1,0 +1,280 @@
+// Multi-object tracking for Python: linear assignment, the SORT tracker and keypoint labels.
+// Conversions, validation of the arrays' shapes and dtypes, and docstrings only.
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bindings.h"
+#include "motslam/objects/hungarian.h"
+#include "motslam/objects/keypoint_labels.h"
+#include "motslam/objects/sort_tracker.h"
+#include "numpy_views.h"
+
+namespace motslam::bindings {
+
+namespace {
+
+using Points = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
+using Boxes = SortTracker::Boxes;
+
+std::string dtype_text(const py::array& a) { return py::str(a.dtype()).cast<std::string>(); }
+
+// An integer array of `shape` (-1 = any) as int64; empty arrays of any numeric dtype pass.
+py::array_t<std::int64_t> require_int_array(py::handle obj, const char* name,
+                                            const std::vector<py::ssize_t>& shape,
+                                            const char* expected) {
+  auto fail = [&](const std::string& got) {
+    throw py::value_error(std::string(name) + ": expected an integer array of shape " +
+                          expected + ", got " + got);
+  };
+  py::array a = py::array::ensure(obj);
+  if (!a) fail("an object that is not an array");
+  if (a.ndim() != static_cast<py::ssize_t>(shape.size())) fail("shape " + shape_text(a));
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (shape[i] >= 0 && a.shape(i) != shape[i]) fail("shape " + shape_text(a));
+  }
+  const char kind = a.dtype().kind();
+  if (kind != 'i' && kind != 'u' && a.size() > 0) fail("dtype " + dtype_text(a));
+  return py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
+}
+
+template <int Cols>
+Eigen::Matrix<double, Eigen::Dynamic, Cols, Eigen::RowMajor> float_rows(py::handle obj,
+                                                                         const char* name,
+                                                                         const char* expected) {
+  py::array_t<double> a = require_array(obj, name, {-1, Cols}, expected);
+  return rows_view<Cols>(a);
+}
+
+std::vector<int> int_vector(const py::array_t<std::int64_t>& a, const char* name) {
+  std::vector<int> out(static_cast<size_t>(a.size()));
+  const std::int64_t* p = a.data();
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (p[i] < std::numeric_limits<int>::min() || p[i] > std::numeric_limits<int>::max()) {
+      throw py::value_error(std::string(name) + ": entry " + std::to_string(i) +
+                            " does not fit a 32-bit integer");
+    }
+    out[i] = static_cast<int>(p[i]);
+  }
+  return out;
+}
+
+py::array_t<std::int32_t> to_array(const std::vector<int>& v) {
+  py::array_t<std::int32_t> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+py::tuple py_linear_assignment(py::handle cost) {
+  py::array_t<double> a = require_array(cost, "cost", {-1, -1}, "(N, M)");
+  const auto r = a.unchecked<2>();
+  Eigen::MatrixXd c(a.shape(0), a.shape(1));
+  for (py::ssize_t i = 0; i < a.shape(0); ++i)
+    for (py::ssize_t j = 0; j < a.shape(1); ++j) c(i, j) = r(i, j);
+  Assignment result;
+  {
+    py::gil_scoped_release release;
+    result = linear_assignment(c);
+  }
+  py::array_t<std::int64_t> rows(result.size()), cols(result.size());
+  std::copy(result.rows.begin(), result.rows.end(), rows.mutable_data());
+  std::copy(result.cols.begin(), result.cols.end(), cols.mutable_data());
+  return py::make_tuple(rows, cols);
+}
+
+std::vector<Track> py_update(SortTracker& tracker, py::handle boxes, py::handle scores,
+                             py::handle labels) {
+  // An empty frame may come as an empty list or array of any shape.
+  const py::array any = py::array::ensure(boxes);
+  const bool empty = any && any.size() == 0 && any.ndim() == 1;
+  const Boxes b = empty ? Boxes(0, 4) : float_rows<4>(boxes, "boxes", "(N, 4) [x1, y1, x2, y2]");
+  py::array_t<double> s_a = require_array(scores, "scores", {b.rows()}, "(N,) with N = len(boxes)");
+  const py::array_t<std::int64_t> l_a =
+      require_int_array(labels, "labels", {b.rows()}, "(N,) with N = len(boxes)");
+  Eigen::VectorXd s(b.rows());
+  const auto sr = s_a.unchecked<1>();
+  for (Eigen::Index i = 0; i < b.rows(); ++i) s(i) = sr(i);
+  const std::vector<int> l = int_vector(l_a, "labels");
+  const Eigen::VectorXi lv = Eigen::Map<const Eigen::VectorXi>(l.data(), b.rows());
+  py::gil_scoped_release release;
+  return tracker.update(b, s, lv);
+}
+
+Points keypoint_rows(py::handle keypoints) {
+  Points uv = float_rows<2>(keypoints, "keypoints", "(N, 2) [u, v]");
+  if (!uv.allFinite()) throw py::value_error("keypoints: expected finite pixel coordinates");
+  return uv;
+}
+
+// The instance map as a CV_32SC1 Mat: a C-contiguous int32 array is viewed in place (`keep`
+// holds it), other integer arrays are converted (values must fit int32).
+cv::Mat instance_map_of(py::handle obj, py::array& keep) {
+  const char* expected = "(H, W) (k + 1 = detection k, 0 none)";
+  py::array a = py::array::ensure(obj);
+  if (a && a.ndim() == 2 && a.dtype().is(py::dtype::of<std::int32_t>()) &&
+      (a.flags() & py::array::c_style)) {
+    keep = a;
+    return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_32SC1,
+                   const_cast<void*>(a.data()));
+  }
+  const py::array_t<std::int64_t> b = require_int_array(obj, "instance_map", {-1, -1}, expected);
+  cv::Mat m(static_cast<int>(b.shape(0)), static_cast<int>(b.shape(1)), CV_32SC1);
+  const std::int64_t* p = b.data();
+  int* q = m.ptr<int>();
+  for (py::ssize_t i = 0; i < b.size(); ++i) {
+    if (p[i] < 0 || p[i] > std::numeric_limits<int>::max()) {
+      throw py::value_error("instance_map: expected values >= 0 (k + 1 = detection k), got " +
+                            std::to_string(p[i]));
+    }
+    q[i] = static_cast<int>(p[i]);
+  }
+  return m;
+}
+
+py::array_t<std::int32_t> py_label_keypoints(py::handle keypoints, py::handle instance_map,
+                                             py::handle detection_track_ids, int margin_px) {
+  const Points uv = keypoint_rows(keypoints);
+  py::array keep;
+  const cv::Mat map = instance_map_of(instance_map, keep);
+  const std::vector<int> ids = int_vector(
+      require_int_array(detection_track_ids, "detection_track_ids", {-1}, "(K,)"),
+      "detection_track_ids");
+  std::vector<int> labels;
+  {
+    py::gil_scoped_release release;
+    labels = label_keypoints(uv, map, ids, margin_px);
+  }
+  return to_array(labels);
+}
+
+py::array_t<std::int32_t> py_label_keypoints_in_boxes(py::handle keypoints, py::handle boxes,
+                                                      py::handle detection_track_ids,
+                                                      double margin_px) {
+  const Points uv = keypoint_rows(keypoints);
+  const Boxes b = float_rows<4>(boxes, "boxes", "(K, 4) [x1, y1, x2, y2]");
+  const std::vector<int> ids = int_vector(
+      require_int_array(detection_track_ids, "detection_track_ids", {b.rows()},
+                        "(K,) with K = len(boxes)"),
+      "detection_track_ids");
+  return to_array(label_keypoints_in_boxes(uv, b, ids, margin_px));
+}
+
+py::array_t<double> box_array(const Eigen::Vector4d& b) {
+  py::array_t<double> a(4);
+  std::copy(b.data(), b.data() + 4, a.mutable_data());
+  return a;
+}
+
+}  // namespace
+
+void BindMot(py::module_& m) {
+  m.def("linear_assignment", &py_linear_assignment, py::arg("cost"),
+        R"doc(Minimum-cost assignment of the rows of cost (N, M) to its columns (Hungarian
+algorithm). Returns (rows, cols), int64 arrays of the pairs in increasing row order. +inf
+marks a forbidden pair: the result has the most pairs avoiding them, then the least cost (a
+finite matrix gives min(N, M) pairs, scipy.optimize.linear_sum_assignment's optimum). Raises
+ValueError for NaN or -inf entries or a non-2D cost.)doc");
+
+  const SortConfig d;
+  py::class_<SortConfig>(m, "SortConfig", "Settings of SortTracker (see sort_tracker.h).")
+      .def(py::init([](double iou_threshold, int max_age, int min_hits, bool class_aware,
+                       bool persistent_confirmation) {
+             SortConfig c;
+             c.iou_threshold = iou_threshold;
+             c.max_age = max_age;
+             c.min_hits = min_hits;
+             c.class_aware = class_aware;
+             c.persistent_confirmation = persistent_confirmation;
+             c.validate();
+             return c;
+           }),
+           py::arg("iou_threshold") = d.iou_threshold, py::arg("max_age") = d.max_age,
+           py::arg("min_hits") = d.min_hits, py::arg("class_aware") = d.class_aware,
+           py::arg("persistent_confirmation") = d.persistent_confirmation,
+           "Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0 "
+           "and min_hits >= 0.")
+      .def_readwrite("iou_threshold", &SortConfig::iou_threshold,
+                     "Matches with IoU below this are rejected.")
+      .def_readwrite("max_age", &SortConfig::max_age,
+                     "The paper's delta: a track unseen for more frames than this is erased.")
+      .def_readwrite("min_hits", &SortConfig::min_hits,
+                     "Matches in a row (after the creating detection) before confirmation.")
+      .def_readwrite("class_aware", &SortConfig::class_aware,
+                     "A detection only matches tracks of its label.")
+      .def_readwrite("persistent_confirmation", &SortConfig::persistent_confirmation,
+                     "A confirmed track stays confirmed until erased.")
+      .def("__repr__", [](const SortConfig& c) {
+        return "SortConfig(iou_threshold=" + std::to_string(c.iou_threshold) +
+               ", max_age=" + std::to_string(c.max_age) + ", min_hits=" +
+               std::to_string(c.min_hits) + ", class_aware=" + (c.class_aware ? "True" : "False") +
+               ", persistent_confirmation=" + (c.persistent_confirmation ? "True" : "False") + ")";
+      });
+
+  py::class_<Track>(m, "Track", "One live track of SortTracker (read-only).")
+      .def_readonly("track_id", &Track::track_id, "Stable id >= 1.")
+      .def_readonly("label", &Track::label, "Class id of the detection that created it.")
+      .def_readonly("score", &Track::score, "Score of its last matched detection.")
+      .def_property_readonly(
+          "box", [](const Track& t) { return box_array(t.box); },
+          "(4,) x1 y1 x2 y2: the filter's box (fused, new, or predicted when unmatched).")
+      .def_readonly("confirmed", &Track::confirmed)
+      .def_readonly("detection_index", &Track::detection_index,
+                    "This frame's detection it was matched to or created from; -1 when none.")
+      .def_readonly("hits", &Track::hits, "Matched detections, the creating one not counted.")
+      .def_readonly("hit_streak", &Track::hit_streak, "Matched detections in a row.")
+      .def_readonly("age", &Track::age, "Frames since creation.")
+      .def_readonly("time_since_update", &Track::time_since_update,
+                    "Frames since its last detection (0 = this frame).")
+      .def("__repr__", [](const Track& t) {
+        return "Track(track_id=" + std::to_string(t.track_id) + ", label=" +
+               std::to_string(t.label) + ", confirmed=" + (t.confirmed ? "True" : "False") +
+               ", detection_index=" + std::to_string(t.detection_index) +
+               ", time_since_update=" + std::to_string(t.time_since_update) + ")";
+      });
+
+  py::class_<SortTracker>(m, "SortTracker", R"doc(
+SORT multi-object tracker of 2D boxes: a Kalman filter per track on [u, v, s, r, du, dv, ds],
+Hungarian assignment on 1 - IoU with an IoU gate, tracks erased after more than max_age frames
+unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
+cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
+      .def(py::init<const SortConfig&>(), py::arg("config") = SortConfig())
+      .def("update", &py_update, py::arg("boxes"), py::arg("scores"), py::arg("labels"),
+           "Tracks one frame: boxes (N, 4) x1 y1 x2 y2 (x2 > x1, y2 > y1, finite), scores "
+           "(N,), labels (N,) integer class ids. Returns all live tracks in id order. Raises "
+           "ValueError naming the argument for bad input (the tracker is then unchanged).")
+      .def("tracks", &SortTracker::tracks, "The live tracks after the last update.")
+      .def("reset", &SortTracker::reset, "No tracks, frame_count 0, ids restart at 1.")
+      .def_property_readonly("config", &SortTracker::config)
+      .def_property_readonly("frame_count", &SortTracker::frame_count);
+
+  m.def(
+      "detection_track_ids",
+      [](const std::vector<Track>& tracks, int num_detections) {
+        return to_array(detection_track_ids(tracks, num_detections));
+      },
+      py::arg("tracks"), py::arg("num_detections"),
+      "(K,) int32: per detection the id of the confirmed track matched to or created from it, "
+      "-1 when none.");
+
+  m.def("label_keypoints", &py_label_keypoints, py::arg("keypoints"), py::arg("instance_map"),
+        py::arg("detection_track_ids"), py::arg("margin_px") = 0,
+        R"doc(Object label per keypoint (N,) int32: 0 background, the track id on a confirmed
+object, -1 on a detected object without a confirmed track. keypoints (N, 2) [u, v] (on pixel
+(round(u), round(v))); instance_map (H, W) integers, k + 1 on detection k, 0 none;
+detection_track_ids (K,) a track id > 0 or -1 per detection; masks dilated by a disc of
+radius margin_px (a keypoint off every mask takes the nearest one within the margin).)doc");
+  m.def("label_keypoints_in_boxes", &py_label_keypoints_in_boxes, py::arg("keypoints"),
+        py::arg("boxes"), py::arg("detection_track_ids"), py::arg("margin_px") = 0.0,
+        "As label_keypoints with boxes (K, 4) x1 y1 x2 y2 grown by margin_px for masks; a "
+        "keypoint inside several boxes takes the smallest.");
+}
+
+}  // namespace motslam::bindings

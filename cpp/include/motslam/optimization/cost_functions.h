@@ -1,0 +1,68 @@
+#pragma once
+
+// Shared conventions of the motslam Ceres residuals (reprojection_error.h,
+// object_reprojection_error.h, pose_prior.h).
+//
+// Pose parameter blocks are 7 doubles [qx, qy, qz, qw, tx, ty, tz] (SE3Manifold's ambient
+// layout) and must be given SE3Manifold in the problem (right-multiplicative update
+// T * exp(delta), delta = [v, omega]). Which transform a block holds is part of each residual's
+// name: camera blocks hold T_cw (world -> camera, as ORB-SLAM optimises), object blocks hold
+// T_wo (object -> world). Point blocks are 3 doubles in the frame their name says (p_w, p_o).
+//
+// Analytic cost functions return Jacobians with respect to the 7 ambient parameters, as Ceres
+// requires; they are obtained exactly from the tangent Jacobian through lift_pose_jacobian (see
+// there), so Ceres' product with SE3Manifold::PlusJacobian gives back the tangent Jacobian.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "motslam/geometry/camera.h"
+#include "motslam/geometry/so3.h"
+
+namespace motslam {
+
+/// Points closer to the camera than this (z in metres, camera frame) make a reprojection
+/// residual fail to evaluate (Ceres then rejects the step).
+inline constexpr double kMinReprojectionDepth = 1e-6;
+
+/// ORB-SLAM's chi-square threshold at 95 % for 2 degrees of freedom (pixel residuals).
+inline constexpr double kChi2Mono = 5.991;
+
+/// Information weight 1 / sigma^2 of a keypoint found at pyramid level `octave`, with
+/// sigma = scale_factor^octave pixels (ORB-SLAM's mvInvLevelSigma2). Throws
+/// std::invalid_argument unless octave >= 0 and scale_factor >= 1.
+double octave_inv_sigma2(int octave, double scale_factor = 1.2);
+
+/// Writes the ambient Jacobian (Rows x 7, row-major, Ceres' layout) of a residual whose Jacobian
+/// with respect to the SE3Manifold tangent [v, omega] at pose `x` (7 ambient doubles) is
+/// `J_tangent` (Rows x 6).
+///
+/// The residuals read the quaternion normalised, so they are constant along the ambient
+/// direction (q, 0); SE3Manifold's MinusJacobian M is zero along that direction and satisfies
+/// M * PlusJacobian = I. Hence J_tangent * M is the exact ambient derivative, and Ceres'
+/// J_ambient * PlusJacobian returns J_tangent. M = [[0, R^T], [2 (w I - hat(q_v)), -2 q_v, 0]].
+template <int Rows>
+void lift_pose_jacobian(const double* x, const Eigen::Matrix<double, Rows, 6>& J_tangent,
+                        double* J_ambient) {
+  const Eigen::Quaterniond q = Eigen::Map<const Eigen::Quaterniond>(x).normalized();
+  Eigen::Map<Eigen::Matrix<double, Rows, 7, Eigen::RowMajor>> J(J_ambient);
+  const Eigen::Matrix3d Jq_vec = 2.0 * (q.w() * Eigen::Matrix3d::Identity() - SO3::hat(q.vec()));
+  const Eigen::Matrix<double, Rows, 3> J_omega = J_tangent.template rightCols<3>();
+  J.template leftCols<3>() = J_omega * Jq_vec;
+  J.col(3) = J_omega * (-2.0 * q.vec());
+  J.template rightCols<3>() =
+      J_tangent.template leftCols<3>() * q.toRotationMatrix().transpose();
+}
+
+namespace detail {
+
+/// Writes inv_sigma * (uv - project(p_c)) and, when J_pc is not null, its derivative with
+/// respect to the camera-frame point p_c. Returns false (nothing written) unless
+/// p_c.z() > kMinReprojectionDepth.
+bool weighted_reprojection(const PinholeCamera& camera, const Eigen::Vector2d& uv,
+                           double inv_sigma, const Eigen::Vector3d& p_c, double* residuals,
+                           Eigen::Matrix<double, 2, 3>* J_pc);
+
+}  // namespace detail
+
+}  // namespace motslam

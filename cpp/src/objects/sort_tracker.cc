@@ -1,0 +1,162 @@
+#include "motslam/objects/sort_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "motslam/objects/hungarian.h"
+
+namespace motslam {
+
+void SortConfig::validate() const {
+  if (!(iou_threshold >= 0.0 && iou_threshold <= 1.0)) {
+    throw std::invalid_argument("iou_threshold: expected a value in [0, 1], got " +
+                                std::to_string(iou_threshold));
+  }
+  if (max_age < 0) {
+    throw std::invalid_argument("max_age: expected >= 0, got " + std::to_string(max_age));
+  }
+  if (min_hits < 0) {
+    throw std::invalid_argument("min_hits: expected >= 0, got " + std::to_string(min_hits));
+  }
+}
+
+double box_iou(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  const double w = std::max(0.0, std::min(a(2), b(2)) - std::max(a(0), b(0)));
+  const double h = std::max(0.0, std::min(a(3), b(3)) - std::max(a(1), b(1)));
+  const double inter = w * h;
+  const double uni = (a(2) - a(0)) * (a(3) - a(1)) + (b(2) - b(0)) * (b(3) - b(1)) - inter;
+  return uni > 0.0 ? inter / uni : 0.0;
+}
+
+std::vector<int> detection_track_ids(const std::vector<Track>& tracks, int num_detections) {
+  if (num_detections < 0) {
+    throw std::invalid_argument("num_detections: expected >= 0, got " +
+                                std::to_string(num_detections));
+  }
+  std::vector<int> ids(num_detections, -1);
+  for (const Track& t : tracks) {
+    if (t.detection_index < 0 || !t.confirmed) continue;
+    if (t.detection_index >= num_detections) {
+      throw std::invalid_argument("tracks: track " + std::to_string(t.track_id) +
+                                  " has detection_index " + std::to_string(t.detection_index) +
+                                  " >= num_detections = " + std::to_string(num_detections));
+    }
+    ids[t.detection_index] = t.track_id;
+  }
+  return ids;
+}
+
+SortTracker::SortTracker(const SortConfig& config) : config_(config) { config_.validate(); }
+
+void SortTracker::reset() {
+  entries_.clear();
+  frame_count_ = 0;
+  next_id_ = 1;
+}
+
+std::vector<Track> SortTracker::tracks() const {
+  std::vector<Track> out;
+  out.reserve(entries_.size());
+  for (const Entry& e : entries_) out.push_back(e.track);
+  return out;
+}
+
+std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd& scores,
+                                       const Eigen::VectorXi& labels) {
+  const int n = static_cast<int>(boxes.rows());
+  if (scores.size() != n) {
+    throw std::invalid_argument("scores: expected " + std::to_string(n) +
+                                " entries (one per box), got " + std::to_string(scores.size()));
+  }
+  if (labels.size() != n) {
+    throw std::invalid_argument("labels: expected " + std::to_string(n) +
+                                " entries (one per box), got " + std::to_string(labels.size()));
+  }
+  for (int i = 0; i < n; ++i) {
+    const auto b = boxes.row(i);
+    if (!b.allFinite() || !(b(2) > b(0)) || !(b(3) > b(1))) {
+      throw std::invalid_argument("boxes: row " + std::to_string(i) +
+                                  " is not a finite box x1 y1 x2 y2 with x2 > x1 and y2 > y1");
+    }
+    if (!std::isfinite(scores(i))) {
+      throw std::invalid_argument("scores: entry " + std::to_string(i) + " is not finite");
+    }
+  }
+
+  ++frame_count_;
+  // 1. Predict; a track whose prediction is not a box any more is dropped.
+  for (Entry& e : entries_) {
+    e.filter.predict();
+    Track& t = e.track;
+    t.age += 1;
+    if (t.time_since_update > 0) t.hit_streak = 0;
+    t.time_since_update += 1;
+    t.detection_index = -1;
+    t.box = e.filter.box();
+  }
+  entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
+                                [](const Entry& e) { return !e.track.box.allFinite(); }),
+                 entries_.end());
+
+  // 2. Assignment on 1 - IoU, then the IoU gate.
+  const int m = static_cast<int>(entries_.size());
+  std::vector<char> det_matched(n, 0);
+  if (n > 0 && m > 0) {
+    Eigen::MatrixXd iou(n, m);
+    for (int d = 0; d < n; ++d) {
+      const Eigen::Vector4d db = boxes.row(d).transpose();
+      for (int k = 0; k < m; ++k) {
+        const Track& t = entries_[k].track;
+        iou(d, k) = (config_.class_aware && labels(d) != t.label) ? 0.0 : box_iou(db, t.box);
+      }
+    }
+    const Eigen::MatrixXd cost = Eigen::MatrixXd::Ones(n, m) - iou;
+    const Assignment a = linear_assignment(cost);
+    for (int p = 0; p < a.size(); ++p) {
+      const int d = a.rows[p], k = a.cols[p];
+      if (iou(d, k) < config_.iou_threshold) continue;
+      // 3. Update the matched track.
+      Entry& e = entries_[k];
+      e.filter.update(boxes.row(d).transpose());
+      Track& t = e.track;
+      t.hits += 1;
+      t.hit_streak += 1;
+      t.time_since_update = 0;
+      t.score = scores(d);
+      t.detection_index = d;
+      t.box = e.filter.box();
+      det_matched[d] = 1;
+    }
+  }
+
+  // 4. New tracks, in detection order.
+  for (int d = 0; d < n; ++d) {
+    if (det_matched[d]) continue;
+    const Eigen::Vector4d db = boxes.row(d).transpose();
+    Entry e{Track{}, BoxKalmanFilter(db), false};
+    e.track.track_id = next_id_++;
+    e.track.label = labels(d);
+    e.track.score = scores(d);
+    e.track.detection_index = d;
+    e.track.box = e.filter.box();
+    entries_.push_back(std::move(e));
+  }
+
+  // 5. Confirmation; 6. erase the long unseen.
+  for (Entry& e : entries_) {
+    Track& t = e.track;
+    t.confirmed = t.hit_streak >= config_.min_hits || frame_count_ <= config_.min_hits ||
+                  (config_.persistent_confirmation && e.was_confirmed);
+    e.was_confirmed = t.confirmed;
+  }
+  entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
+                                [&](const Entry& e) {
+                                  return e.track.time_since_update > config_.max_age;
+                                }),
+                 entries_.end());
+  return tracks();
+}
+
+}  // namespace motslam
