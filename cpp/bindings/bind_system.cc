@@ -230,6 +230,30 @@ py::array_t<double> map_points(const System& sys) {
   return a;
 }
 
+py::list config_fields_table() {
+  py::list out;
+  visit_config_fields([&](const auto& f) {
+    using T = typename std::decay_t<decltype(f)>::value_type;
+    py::dict d;
+    d["key"] = field_key(f);
+    d["attribute"] = python_path(f);
+    d["group"] = std::string(f.group);
+    d["doc"] = std::string(f.doc);
+    if constexpr (std::is_same_v<T, bool>) {
+      d["type"] = "bool";
+    } else {
+      d["type"] = std::is_integral_v<T> ? "int" : "float";
+      d["lo"] = f.range.lo;
+      d["hi"] = f.range.hi;
+      d["lo_open"] = f.range.lo_open;
+      d["hi_open"] = f.range.hi_open;
+      d["expected"] = expected_form(f.range, std::is_integral_v<T>);
+    }
+    out.append(d);
+  });
+  return out;
+}
+
 py::array_t<std::int64_t> ids_array(const std::vector<long>& ids) {
   py::array_t<std::int64_t> a(static_cast<py::ssize_t>(ids.size()));
   auto r = a.mutable_unchecked<1>();
@@ -260,18 +284,23 @@ void BindSystem(py::module_& m) {
 
   py::class_<Config> config(m, "Config", R"doc(
 Settings of the SLAM system. Config(**kwargs) sets any of the attributes below, e.g.
-Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are ORB-SLAM3's.)doc");
-  config.def(py::init([](py::kwargs kwargs) {
-               py::object self = py::cast(Config());
-               for (const auto& item : kwargs) {
-                 const std::string key = py::str(item.first);
-                 if (!py::hasattr(self, key.c_str())) {
-                   throw py::value_error("Config: no setting named '" + key + "'");
-                 }
-                 self.attr(key.c_str()) = item.second;
-               }
-               return self.cast<Config>();
-             }))
+Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are ORB-SLAM3's.
+check() raises ValueError naming the first setting out of its range.)doc");
+  config
+      .def(py::init([](py::kwargs kwargs) {
+        py::object self = py::cast(Config());
+        for (const auto& item : kwargs) {
+          const std::string key = py::str(item.first);
+          if (!py::hasattr(self, key.c_str())) {
+            throw py::value_error("Config: no setting named '" + key + "'");
+          }
+          self.attr(key.c_str()) = item.second;
+        }
+        return self.cast<Config>();
+      }))
+      .def("check", &Config::check,
+           "Raises ValueError 'Config.<name>: expected <form>, got <value>' for the first "
+           "setting out of its range or breaking a rule between settings.")
       .def_readwrite("camera", &Config::camera, "PinholeCamera of the input images.")
       .def_property(
           "mode", [](const Config& c) { return mode_name(c.mode); },
@@ -282,155 +311,30 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
               throw py::value_error(e.what());
             }
           },
-          "'motslam' (default), 'rgbd' (every point from depth) or 'mono' (no depth).")
-      .def_property(
-          "n_features", [](const Config& c) { return c.orb.n_features; },
-          [](Config& c, int v) { c.orb.n_features = v; }, "ORB keypoints per frame.")
-      .def_property(
-          "scale_factor", [](const Config& c) { return c.orb.scale_factor; },
-          [](Config& c, double v) { c.orb.scale_factor = v; }, "ORB pyramid scale step.")
-      .def_property(
-          "n_levels", [](const Config& c) { return c.orb.n_levels; },
-          [](Config& c, int v) { c.orb.n_levels = v; }, "ORB pyramid levels.")
-      .def_property(
-          "ini_fast", [](const Config& c) { return c.orb.ini_fast; },
-          [](Config& c, int v) { c.orb.ini_fast = v; }, "FAST threshold tried first.")
-      .def_property(
-          "min_fast", [](const Config& c) { return c.orb.min_fast; },
-          [](Config& c, int v) { c.orb.min_fast = v; }, "FAST fallback threshold.")
-      .def_readwrite("fps", &Config::fps, "Frame rate; a keyframe after at most fps frames.")
-      .def_readwrite("min_depth", &Config::min_depth, "Depths <= this (m) are none.")
-      .def_readwrite("max_depth", &Config::max_depth, "Depths > this (m) are none.")
-      .def_readwrite("close_depth", &Config::close_depth, "Close-point depth (m).")
-      .def_readwrite("init_min_depth_features", &Config::init_min_depth_features,
-                     "Keypoints with depth needed to initialise.")
-      .def_readwrite("mono_init_min_matches", &Config::mono_init_min_matches,
-                     "Two-view initialisation: matches needed to keep the reference frame.")
-      .def_readwrite("mono_init_min_points", &Config::mono_init_min_points,
-                     "Two-view initialisation: points needed after the global BA.")
-      .def_readwrite("motion_search_radius", &Config::motion_search_radius)
-      .def_readwrite("motion_search_radius_mono", &Config::motion_search_radius_mono)
-      .def_readwrite("motion_min_matches", &Config::motion_min_matches)
-      .def_readwrite("local_search_radius", &Config::local_search_radius)
-      .def_readwrite("min_pose_inliers", &Config::min_pose_inliers)
-      .def_readwrite("reference_min_matches", &Config::reference_min_matches)
-      .def_readwrite("min_tracked_inliers", &Config::min_tracked_inliers)
-      .def_readwrite("max_local_keyframes_tracking", &Config::max_local_keyframes_tracking)
-      .def_readwrite("local_map_neighbours", &Config::local_map_neighbours)
-      .def_readwrite("keyframe_ratio", &Config::keyframe_ratio)
-      .def_readwrite("keyframe_ratio_mono", &Config::keyframe_ratio_mono)
-      .def_readwrite("keyframe_min_frames", &Config::keyframe_min_frames,
-                     "Least frames between keyframes (with depth).")
-      .def_readwrite("keyframe_min_frames_mono", &Config::keyframe_min_frames_mono,
-                     "Least frames between keyframes (mono).")
-      .def_readwrite("keyframe_urgent_ratio_mono", &Config::keyframe_urgent_ratio_mono,
-                     "Mono: a keyframe regardless of the spacing below this tracked fraction.")
-      .def_readwrite("close_tracked_min", &Config::close_tracked_min)
-      .def_readwrite("close_untracked_min", &Config::close_untracked_min)
-      .def_readwrite("keyframe_min_new_points", &Config::keyframe_min_new_points)
-      .def_readwrite("virtual_baseline", &Config::virtual_baseline)
-      .def_readwrite("fuse_points", &Config::fuse_points,
-                     "Fuse new keyframes' points with their neighbours' (SearchInNeighbors).")
-      .def_readwrite("covisibility_min_weight", &Config::covisibility_min_weight)
-      .def_readwrite("max_local_keyframes_ba", &Config::max_local_keyframes_ba)
-      .def_readwrite("max_fixed_keyframes_ba", &Config::max_fixed_keyframes_ba,
-                     "Fixed keyframes in local BA (< 0: twice the free ones).")
-      .def_readwrite("ba_iterations_robust", &Config::ba_iterations_robust)
-      .def_readwrite("ba_iterations_refine", &Config::ba_iterations_refine)
-      .def_readwrite("cull_found_ratio", &Config::cull_found_ratio)
-      .def_readwrite("cull_min_observations", &Config::cull_min_observations)
-      .def_readwrite("keyframe_redundancy", &Config::keyframe_redundancy)
-      .def_readwrite("max_keyframes", &Config::max_keyframes,
-                     "Bounded map: most keyframes kept, the oldest outside the local window "
-                     "erased first (0: unlimited; else >= max_local_keyframes_ba).")
-      .def_readwrite("prior_check_ratio", &Config::prior_check_ratio,
-                     "Motion-model inliers below this fraction of the last frame's trigger the "
-                     "prior check (<= 0: off).")
-      .def_readwrite("depth_check_tolerance", &Config::depth_check_tolerance,
-                     "Relative depth error beyond which an inlier disagrees with its depth.")
-      .def_readwrite("depth_check_max_fraction", &Config::depth_check_max_fraction,
-                     "Largest fraction of depth-disagreeing inliers accepted.")
-      .def_readwrite("relocalization_margin", &Config::relocalization_margin)
-      .def_readwrite("relocalization_keyframes", &Config::relocalization_keyframes,
-                     "Keyframes tried when relocalising (reference, then the newest).")
-      .def_readwrite("relocalization_ratio", &Config::relocalization_ratio)
-      .def_readwrite("relocalization_min_matches", &Config::relocalization_min_matches)
-      .def_readwrite("pnp_iterations", &Config::pnp_iterations)
-      .def_readwrite("pnp_reprojection_error", &Config::pnp_reprojection_error)
-      .def_readwrite("pnp_min_inliers", &Config::pnp_min_inliers)
-      .def_readwrite("relocalization_min_inliers", &Config::relocalization_min_inliers)
-      .def_readwrite("relocalization_max_frames", &Config::relocalization_max_frames,
-                     "Lost frames before a new map is started.")
-      .def_readwrite("min_detection_score", &Config::min_detection_score,
-                     "motslam mode: detections below this score are dropped before SORT.")
-      .def_readwrite("sort", &Config::sort, "motslam mode: SortConfig of the object tracker.")
-      .def_readwrite("mask_margin_px", &Config::mask_margin_px,
-                     "Dilation (px) of masks (or boxes) when labelling keypoints.")
-      .def_readwrite("missed_track_frames", &Config::missed_track_frames,
-                     "A confirmed track missed for at most this many frames labels the "
-                     "keypoints in its predicted box.")
-      .def_readwrite("object_states", &Config::object_states,
-                     "motslam mode: estimate each confirmed track's 3D state (pose, size, "
-                     "velocity, foreground points); False: 2D tracks only.")
-      .def_readwrite("object_depth_edge_ratio", &Config::object_depth_edge_ratio,
-                     "A foreground keypoint is lifted only when every valid depth of its "
-                     "window is within this fraction of its own depth.")
-      .def_readwrite("object_depth_edge_radius_px", &Config::object_depth_edge_radius_px,
-                     "Half size r (px) of that (2r+1)^2 depth window.")
-      .def_readwrite("object_box_margin", &Config::object_box_margin,
-                     "Lifted points must lie in the object's 3D box grown by this (m) per side.")
-      .def_readwrite("object_search_radius_px", &Config::object_search_radius_px,
-                     "Projection-search radius of object points (px, times the keypoint's "
-                     "scale).")
-      .def_readwrite("object_min_points_pose", &Config::object_min_points_pose,
-                     "Matched foreground points needed for a point-based object pose.")
-      .def_readwrite("object_velocity_smoothing", &Config::object_velocity_smoothing,
-                     "Exponential smoothing a of the object velocity: v = a measured + (1-a) v.")
-      .def_readwrite("object_ba", &Config::object_ba,
-                     "Object local bundle adjustment on each keyframe (e_bg + e_fg).")
-      .def_readwrite("object_ba_max_keyframes", &Config::object_ba_max_keyframes,
-                     "Newest keyframes per object in the object BA's foreground set F'.")
-      .def_readwrite("object_ba_detection_prior", &Config::object_ba_detection_prior,
-                     "Ablation: a prior tying keyframe object poses to their 3D detections.")
-      .def_readwrite("object_prior_sigma_translation", &Config::object_prior_sigma_translation,
-                     "Sigma (m) of the detection prior's translation.")
-      .def_readwrite("object_prior_sigma_rotation", &Config::object_prior_sigma_rotation,
-                     "Sigma (rad) of the detection prior's rotation.")
-      .def_readwrite("object_ba_smoothness_prior", &Config::object_ba_smoothness_prior,
-                     "Ablation: a constant-velocity prior on consecutive keyframe object poses.")
-      .def_readwrite("object_smoothness_sigma_translation",
-                     &Config::object_smoothness_sigma_translation,
-                     "Sigma (m) of the smoothness prior's translation.")
-      .def_readwrite("object_smoothness_sigma_rotation", &Config::object_smoothness_sigma_rotation,
-                     "Sigma (rad) of the smoothness prior's rotation.")
-      .def_readwrite("object_output_fusion", &Config::object_output_fusion,
-                     "Report a point-posed object's centre fused with the frame's 3D detection "
-                     "by their uncertainties (the points' pose otherwise).")
-      .def_readwrite("report_tentative_objects", &Config::report_tentative_objects,
-                     "Also report tentative (not yet confirmed) tracks in out.objects, posed "
-                     "from their detection.")
-      .def_readwrite("object_detection_depth_sigma", &Config::object_detection_depth_sigma,
-                     "Sd of a 3D detection's centre along the ray, fraction of its range "
-                     "(0.05 monocular, about 0.02 LiDAR).")
-      .def_readwrite("object_standing_fusion_max_speed",
-                     &Config::object_standing_fusion_max_speed,
-                     "m/s: an object posed from its 3D detection alone whose detected centres "
-                     "move slower reports their fusion over time (parked cars); <= 0: off.")
-      .def_readwrite("static_object_max_speed", &Config::static_object_max_speed,
-                     "motslam mode: an object whose world centre moves slower than "
-                     "max(this, static_object_speed_ratio * camera speed) (m/s) over the "
-                     "window is static and its keypoints return to the camera tracking and "
-                     "the background map (parked cars); <= 0 (the default for now) switches "
-                     "this off.")
-      .def_readwrite("static_object_speed_ratio", &Config::static_object_speed_ratio,
-                     "Static bound relative to the camera's speed: the depth map's scale "
-                     "error makes a static object seem to move by a few per cent of it.")
-      .def_readwrite("static_object_window", &Config::static_object_window,
-                     "Seconds of object positions behind the static test (least-squares "
-                     "slope).")
-      .def_readwrite("static_object_min_samples", &Config::static_object_min_samples,
-                     "Positions (spanning half the window) needed before an object can be "
-                     "found static.");
+          "'motslam' (default), 'rgbd' (every point from depth) or 'mono' (no depth).");
+  // Every scalar setting from the one field table (config.h); the SORT settings are a struct
+  // of their own (SortConfig, bound with the same table in bind_objects.cc).
+  bool sort_bound = false;
+  visit_config_fields([&](const auto& f) {
+    using F = std::decay_t<decltype(f)>;
+    using T = typename F::value_type;
+    if constexpr (std::is_same_v<typename F::group_type, SortConfig>) {
+      if (!sort_bound) {
+        config.def_readwrite("sort", &Config::sort,
+                             "motslam mode: SortConfig of the 2D multi-object tracker.");
+        sort_bound = true;
+      }
+    } else {
+      config.def_property(
+          f.name, [f](const Config& c) { return f.of(c); }, [f](Config& c, T v) { f.of(c) = v; },
+          f.doc);
+    }
+  });
+  m.def("config_fields", &config_fields_table, R"doc(
+The field table of Config, one dict per scalar setting in settings-file order: key (as in
+settings files, 'orb.n_features'), attribute (the path from a Python Config, 'n_features' or
+'sort.max_age'), group ('', 'orb' or 'sort'), type ('bool', 'int' or 'float'), doc, and for
+numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)doc");
 
   py::class_<TrackedObject>(m, "TrackedObject",
                             "A confirmed SORT track matched to a detection of the frame.")

@@ -1,5 +1,7 @@
 #include "motslam/config.h"
 
+#include <charconv>
+#include <cmath>
 #include <stdexcept>
 
 namespace motslam {
@@ -21,6 +23,91 @@ Mode mode_from_name(const std::string& name) {
   if (name == "rgbd") return Mode::kRgbd;
   if (name == "mono") return Mode::kMono;
   throw std::invalid_argument("mode: expected 'motslam', 'rgbd' or 'mono', got '" + name + "'");
+}
+
+namespace {
+
+// The shortest text that reads back as v, written as Python's repr writes a float (1.0, 0.25,
+// 1e-05, inf, nan), so that messages read the same from C++ and Python.
+std::string real_text(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  const double a = std::abs(v);
+  const bool scientific = a != 0.0 && (a < 1e-4 || a >= 1e16);
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v,
+                               scientific ? std::chars_format::scientific
+                                          : std::chars_format::fixed);
+  std::string s(buf, r.ptr);
+  if (!scientific && s.find('.') == std::string::npos) s += ".0";
+  return s;
+}
+
+// Bounds read as written in the table: 0, 1, 0.5.
+std::string bound_text(double b, bool is_integer) {
+  if (is_integer) return std::to_string(static_cast<long long>(b));
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, b);
+  return std::string(buf, r.ptr);
+}
+
+template <typename T>
+std::string value_text(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    return real_text(v);
+  } else {
+    return std::to_string(v);
+  }
+}
+
+}  // namespace
+
+std::string expected_form(const Range& r, bool is_integer) {
+  const bool lo = std::isfinite(r.lo), hi = std::isfinite(r.hi);
+  std::string form = is_integer ? "an integer" : (lo || hi ? "a number" : "a finite number");
+  if (lo && hi) {
+    if (is_integer && !r.lo_open && !r.hi_open) {
+      form += " in " + bound_text(r.lo, true) + ".." + bound_text(r.hi, true);
+    } else {
+      form += std::string(" in ") + (r.lo_open ? "(" : "[") + bound_text(r.lo, is_integer) +
+              ", " + bound_text(r.hi, is_integer) + (r.hi_open ? ")" : "]");
+    }
+  } else if (lo) {
+    form += std::string(r.lo_open ? " > " : " >= ") + bound_text(r.lo, is_integer);
+  } else if (hi) {
+    form += std::string(r.hi_open ? " < " : " <= ") + bound_text(r.hi, is_integer);
+  }
+  if (r.note[0] != '\0') form += std::string(" (") + r.note + ")";
+  return form;
+}
+
+void Config::check() const {
+  visit_config_fields([this](const auto& f) {
+    using T = std::decay_t<decltype(f.of(*this))>;
+    if constexpr (!std::is_same_v<T, bool>) {
+      const T v = f.of(*this);
+      const double d = static_cast<double>(v);
+      if (!std::isfinite(d) || !f.range.contains(d)) {
+        throw std::invalid_argument("Config." + python_path(f) + ": expected " +
+                                    expected_form(f.range, std::is_integral_v<T>) + ", got " +
+                                    value_text(v));
+      }
+    }
+  });
+  if (orb.min_fast > orb.ini_fast) {
+    throw std::invalid_argument("Config.min_fast: expected an integer <= ini_fast (" +
+                                std::to_string(orb.ini_fast) + "), got " +
+                                std::to_string(orb.min_fast));
+  }
+  if (!(min_depth < max_depth)) {
+    throw std::invalid_argument("Config.max_depth: expected a number > min_depth (" +
+                                real_text(min_depth) + "), got " + real_text(max_depth));
+  }
+  if (max_keyframes != 0 && max_keyframes < max_local_keyframes_ba) {
+    throw std::invalid_argument(
+        "Config.max_keyframes: expected 0 (unlimited) or an integer >= max_local_keyframes_ba "
+        "(" + std::to_string(max_local_keyframes_ba) + "), got " + std::to_string(max_keyframes));
+  }
 }
 
 }  // namespace motslam

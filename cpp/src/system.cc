@@ -13,6 +13,11 @@ namespace motslam {
 
 namespace {
 
+const Config& checked(const Config& config) {
+  config.check();
+  return config;
+}
+
 StaticObjectOptions static_object_options(const Config& c) {
   StaticObjectOptions o;
   o.window_seconds = c.static_object_window;
@@ -25,7 +30,7 @@ StaticObjectOptions static_object_options(const Config& c) {
 }  // namespace
 
 System::System(const Config& config)
-    : config_(config),
+    : config_(checked(config)),
       extractor_(config.orb),
       map_(std::make_unique<Map>(config.covisibility_min_weight)),
       object_map_(std::make_unique<ObjectMap>()),

@@ -27,6 +27,7 @@ __all__: list[str] = [
     "TrackedObject",
     "box3d_corners",
     "box3d_to_pose",
+    "config_fields",
     "detection_track_ids",
     "get_num_threads",
     "hamming_distance",
@@ -562,16 +563,27 @@ class Config:
     """
     Settings of the SLAM system. Config(**kwargs) sets any of the attributes below, e.g.
     Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are ORB-SLAM3's.
+    check() raises ValueError naming the first setting out of its range.
     """
     def __init__(self, **kwargs) -> None: ...
+    def check(self) -> None:
+        """
+        Raises ValueError 'Config.<name>: expected <form>, got <value>' for the first setting out of its range or breaking a rule between settings.
+        """
     @property
-    def ba_iterations_refine(self) -> int: ...
+    def ba_iterations_refine(self) -> int:
+        """
+        Iterations of its second round, without outliers or robust loss (ORB-SLAM: 10).
+        """
     @ba_iterations_refine.setter
-    def ba_iterations_refine(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def ba_iterations_refine(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def ba_iterations_robust(self) -> int: ...
+    def ba_iterations_robust(self) -> int:
+        """
+        Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM: 5).
+        """
     @ba_iterations_robust.setter
-    def ba_iterations_robust(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def ba_iterations_robust(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def camera(self) -> PinholeCamera:
         """
@@ -582,30 +594,45 @@ class Config:
     @property
     def close_depth(self) -> float:
         """
-        Close-point depth (m).
+        Keypoints nearer than this (m) are close: they drive the keyframe decision and are lifted first.
         """
     @close_depth.setter
-    def close_depth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def close_depth(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def close_tracked_min(self) -> int: ...
+    def close_tracked_min(self) -> int:
+        """
+        A keyframe is needed when fewer close points than this are tracked ... (ORB-SLAM: 100).
+        """
     @close_tracked_min.setter
-    def close_tracked_min(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def close_tracked_min(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def close_untracked_min(self) -> int: ...
+    def close_untracked_min(self) -> int:
+        """
+        ... and more close keypoints than this are not (ORB-SLAM: 70).
+        """
     @close_untracked_min.setter
-    def close_untracked_min(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def close_untracked_min(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def covisibility_min_weight(self) -> int: ...
+    def covisibility_min_weight(self) -> int:
+        """
+        Covisibility edges need this many shared points (ORB-SLAM: 15).
+        """
     @covisibility_min_weight.setter
-    def covisibility_min_weight(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def covisibility_min_weight(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def cull_found_ratio(self) -> float: ...
+    def cull_found_ratio(self) -> float:
+        """
+        A recent point is culled when found/visible falls below this (ORB-SLAM: 0.25) ...
+        """
     @cull_found_ratio.setter
-    def cull_found_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def cull_found_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def cull_min_observations(self) -> int: ...
+    def cull_min_observations(self) -> int:
+        """
+        ... or when, two keyframes after its creation, fewer keyframes observe it.
+        """
     @cull_min_observations.setter
-    def cull_min_observations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def cull_min_observations(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def depth_check_max_fraction(self) -> float:
         """
@@ -613,7 +640,7 @@ class Config:
         """
     @depth_check_max_fraction.setter
     def depth_check_max_fraction(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def depth_check_tolerance(self) -> float:
@@ -621,21 +648,21 @@ class Config:
         Relative depth error beyond which an inlier disagrees with its depth.
         """
     @depth_check_tolerance.setter
-    def depth_check_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def depth_check_tolerance(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def fps(self) -> float:
         """
-        Frame rate; a keyframe after at most fps frames.
+        Frame rate; a keyframe is forced after this many frames (ORB-SLAM's mMaxFrames).
         """
     @fps.setter
-    def fps(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def fps(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def fuse_points(self) -> bool:
         """
-        Fuse new keyframes' points with their neighbours' (SearchInNeighbors).
+        Fuse new keyframes' points with their neighbours' (ORB-SLAM's SearchInNeighbors).
         """
     @fuse_points.setter
-    def fuse_points(self, arg0: bool) -> None: ...
+    def fuse_points(self, arg1: bool) -> None: ...
     @property
     def ini_fast(self) -> int:
         """
@@ -646,40 +673,52 @@ class Config:
     @property
     def init_min_depth_features(self) -> int:
         """
-        Keypoints with depth needed to initialise.
+        Keypoints with depth needed to make the first map from one frame.
         """
     @init_min_depth_features.setter
-    def init_min_depth_features(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def init_min_depth_features(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def keyframe_min_frames(self) -> int:
         """
         Least frames between keyframes (with depth).
         """
     @keyframe_min_frames.setter
-    def keyframe_min_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def keyframe_min_frames(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def keyframe_min_frames_mono(self) -> int:
         """
         Least frames between keyframes (mono).
         """
     @keyframe_min_frames_mono.setter
-    def keyframe_min_frames_mono(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def keyframe_min_frames_mono(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def keyframe_min_new_points(self) -> int: ...
+    def keyframe_min_new_points(self) -> int:
+        """
+        New points per keyframe from depth: every close one, at least this many (ORB-SLAM: 100).
+        """
     @keyframe_min_new_points.setter
-    def keyframe_min_new_points(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def keyframe_min_new_points(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def keyframe_ratio(self) -> float: ...
+    def keyframe_ratio(self) -> float:
+        """
+        Tracked points vs the reference keyframe's below which a keyframe is made (ORB-SLAM: 0.75 with depth).
+        """
     @keyframe_ratio.setter
-    def keyframe_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def keyframe_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def keyframe_ratio_mono(self) -> float: ...
+    def keyframe_ratio_mono(self) -> float:
+        """
+        The same in mono mode (ORB-SLAM: 0.9).
+        """
     @keyframe_ratio_mono.setter
-    def keyframe_ratio_mono(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def keyframe_ratio_mono(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def keyframe_redundancy(self) -> float: ...
+    def keyframe_redundancy(self) -> float:
+        """
+        A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes at the same or a finer scale (ORB-SLAM: 0.9).
+        """
     @keyframe_redundancy.setter
-    def keyframe_redundancy(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def keyframe_redundancy(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def keyframe_urgent_ratio_mono(self) -> float:
         """
@@ -687,53 +726,65 @@ class Config:
         """
     @keyframe_urgent_ratio_mono.setter
     def keyframe_urgent_ratio_mono(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
-    def local_map_neighbours(self) -> int: ...
+    def local_map_neighbours(self) -> int:
+        """
+        Neighbour keyframes taken from each keyframe of the tracking local map (ORB-SLAM: 10).
+        """
     @local_map_neighbours.setter
-    def local_map_neighbours(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def local_map_neighbours(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def local_search_radius(self) -> float: ...
+    def local_search_radius(self) -> float:
+        """
+        Local-map search radius factor (ORB-SLAM's th: 3 for RGB-D).
+        """
     @local_search_radius.setter
-    def local_search_radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def local_search_radius(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def mask_margin_px(self) -> int:
         """
         Dilation (px) of masks (or boxes) when labelling keypoints.
         """
     @mask_margin_px.setter
-    def mask_margin_px(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def mask_margin_px(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def max_depth(self) -> float:
         """
         Depths > this (m) are none.
         """
     @max_depth.setter
-    def max_depth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def max_depth(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def max_fixed_keyframes_ba(self) -> int:
         """
-        Fixed keyframes in local BA (< 0: twice the free ones).
+        Fixed keyframes in local BA, those seeing most local points first (< 0: twice the free ones).
         """
     @max_fixed_keyframes_ba.setter
-    def max_fixed_keyframes_ba(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def max_fixed_keyframes_ba(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def max_keyframes(self) -> int:
         """
         Bounded map: most keyframes kept, the oldest outside the local window erased first (0: unlimited; else >= max_local_keyframes_ba).
         """
     @max_keyframes.setter
-    def max_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def max_keyframes(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def max_local_keyframes_ba(self) -> int: ...
+    def max_local_keyframes_ba(self) -> int:
+        """
+        Keyframes optimised in local BA: the new one and its best covisible neighbours.
+        """
     @max_local_keyframes_ba.setter
-    def max_local_keyframes_ba(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def max_local_keyframes_ba(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def max_local_keyframes_tracking(self) -> int: ...
+    def max_local_keyframes_tracking(self) -> int:
+        """
+        Largest number of keyframes in the tracking local map (ORB-SLAM: 80).
+        """
     @max_local_keyframes_tracking.setter
     def max_local_keyframes_tracking(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
     def min_depth(self) -> float:
@@ -741,36 +792,42 @@ class Config:
         Depths <= this (m) are none.
         """
     @min_depth.setter
-    def min_depth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def min_depth(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def min_detection_score(self) -> float:
         """
-        motslam mode: detections below this score are dropped before SORT.
+        motslam mode: detections below this score are dropped before SORT (the paper: 0.9).
         """
     @min_detection_score.setter
-    def min_detection_score(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def min_detection_score(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def min_fast(self) -> int:
         """
-        FAST fallback threshold.
+        FAST threshold of a cell where ini_fast finds nothing.
         """
     @min_fast.setter
     def min_fast(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def min_pose_inliers(self) -> int: ...
+    def min_pose_inliers(self) -> int:
+        """
+        Inliers the motion-model or reference-keyframe pose needs.
+        """
     @min_pose_inliers.setter
-    def min_pose_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def min_pose_inliers(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def min_tracked_inliers(self) -> int: ...
+    def min_tracked_inliers(self) -> int:
+        """
+        Inliers after the local-map search for the frame to be tracked (ORB-SLAM: 30).
+        """
     @min_tracked_inliers.setter
-    def min_tracked_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def min_tracked_inliers(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def missed_track_frames(self) -> int:
         """
         A confirmed track missed for at most this many frames labels the keypoints in its predicted box.
         """
     @missed_track_frames.setter
-    def missed_track_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def missed_track_frames(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def mode(self) -> str:
         """
@@ -781,30 +838,39 @@ class Config:
     @property
     def mono_init_min_matches(self) -> int:
         """
-        Two-view initialisation: matches needed to keep the reference frame.
+        Two-view initialisation: matches needed to keep the reference frame (ORB-SLAM: 100).
         """
     @mono_init_min_matches.setter
-    def mono_init_min_matches(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def mono_init_min_matches(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def mono_init_min_points(self) -> int:
         """
-        Two-view initialisation: points needed after the global BA.
+        Two-view initialisation: points shared after the global BA, else undone (ORB-SLAM: 50).
         """
     @mono_init_min_points.setter
-    def mono_init_min_points(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def mono_init_min_points(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def motion_min_matches(self) -> int: ...
+    def motion_min_matches(self) -> int:
+        """
+        Matches below which the motion-model search radius is doubled.
+        """
     @motion_min_matches.setter
-    def motion_min_matches(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def motion_min_matches(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def motion_search_radius(self) -> float: ...
+    def motion_search_radius(self) -> float:
+        """
+        Motion-model search radius (level-0 px, doubled once when too few matches; ORB-SLAM: 7 with depth).
+        """
     @motion_search_radius.setter
-    def motion_search_radius(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def motion_search_radius(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def motion_search_radius_mono(self) -> float: ...
+    def motion_search_radius_mono(self) -> float:
+        """
+        The motion-model search radius in mono mode (ORB-SLAM: 15).
+        """
     @motion_search_radius_mono.setter
     def motion_search_radius_mono(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def n_features(self) -> int:
@@ -826,35 +892,35 @@ class Config:
         Object local bundle adjustment on each keyframe (e_bg + e_fg).
         """
     @object_ba.setter
-    def object_ba(self, arg0: bool) -> None: ...
+    def object_ba(self, arg1: bool) -> None: ...
     @property
     def object_ba_detection_prior(self) -> bool:
         """
         Ablation: a prior tying keyframe object poses to their 3D detections.
         """
     @object_ba_detection_prior.setter
-    def object_ba_detection_prior(self, arg0: bool) -> None: ...
+    def object_ba_detection_prior(self, arg1: bool) -> None: ...
     @property
     def object_ba_max_keyframes(self) -> int:
         """
         Newest keyframes per object in the object BA's foreground set F'.
         """
     @object_ba_max_keyframes.setter
-    def object_ba_max_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def object_ba_max_keyframes(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def object_ba_smoothness_prior(self) -> bool:
         """
         Ablation: a constant-velocity prior on consecutive keyframe object poses.
         """
     @object_ba_smoothness_prior.setter
-    def object_ba_smoothness_prior(self, arg0: bool) -> None: ...
+    def object_ba_smoothness_prior(self, arg1: bool) -> None: ...
     @property
     def object_box_margin(self) -> float:
         """
         Lifted points must lie in the object's 3D box grown by this (m) per side.
         """
     @object_box_margin.setter
-    def object_box_margin(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def object_box_margin(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def object_depth_edge_radius_px(self) -> int:
         """
@@ -862,7 +928,7 @@ class Config:
         """
     @object_depth_edge_radius_px.setter
     def object_depth_edge_radius_px(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_depth_edge_ratio(self) -> float:
@@ -871,16 +937,16 @@ class Config:
         """
     @object_depth_edge_ratio.setter
     def object_depth_edge_ratio(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_detection_depth_sigma(self) -> float:
         """
-        Sd of a 3D detection's centre along the ray, fraction of its range (0.05 monocular, about 0.02 LiDAR).
+        Sd of a 3D detection's centre along the ray, fraction of its range (0.05 monocular, about 0.02 LiDAR); a fifth of it across the ray.
         """
     @object_detection_depth_sigma.setter
     def object_detection_depth_sigma(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_min_points_pose(self) -> int:
@@ -888,14 +954,14 @@ class Config:
         Matched foreground points needed for a point-based object pose.
         """
     @object_min_points_pose.setter
-    def object_min_points_pose(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def object_min_points_pose(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def object_output_fusion(self) -> bool:
         """
         Report a point-posed object's centre fused with the frame's 3D detection by their uncertainties (the points' pose otherwise).
         """
     @object_output_fusion.setter
-    def object_output_fusion(self, arg0: bool) -> None: ...
+    def object_output_fusion(self, arg1: bool) -> None: ...
     @property
     def object_prior_sigma_rotation(self) -> float:
         """
@@ -903,7 +969,7 @@ class Config:
         """
     @object_prior_sigma_rotation.setter
     def object_prior_sigma_rotation(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_prior_sigma_translation(self) -> float:
@@ -912,7 +978,7 @@ class Config:
         """
     @object_prior_sigma_translation.setter
     def object_prior_sigma_translation(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_search_radius_px(self) -> float:
@@ -921,7 +987,7 @@ class Config:
         """
     @object_search_radius_px.setter
     def object_search_radius_px(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_smoothness_sigma_rotation(self) -> float:
@@ -930,7 +996,7 @@ class Config:
         """
     @object_smoothness_sigma_rotation.setter
     def object_smoothness_sigma_rotation(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_smoothness_sigma_translation(self) -> float:
@@ -939,7 +1005,7 @@ class Config:
         """
     @object_smoothness_sigma_translation.setter
     def object_smoothness_sigma_translation(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_standing_fusion_max_speed(self) -> float:
@@ -948,7 +1014,7 @@ class Config:
         """
     @object_standing_fusion_max_speed.setter
     def object_standing_fusion_max_speed(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def object_states(self) -> bool:
@@ -956,7 +1022,7 @@ class Config:
         motslam mode: estimate each confirmed track's 3D state (pose, size, velocity, foreground points); False: 2D tracks only.
         """
     @object_states.setter
-    def object_states(self, arg0: bool) -> None: ...
+    def object_states(self, arg1: bool) -> None: ...
     @property
     def object_velocity_smoothing(self) -> float:
         """
@@ -964,74 +1030,98 @@ class Config:
         """
     @object_velocity_smoothing.setter
     def object_velocity_smoothing(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
-    def pnp_iterations(self) -> int: ...
+    def pnp_iterations(self) -> int:
+        """
+        RANSAC iterations of relocalisation's PnP (ORB-SLAM: 300).
+        """
     @pnp_iterations.setter
-    def pnp_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def pnp_iterations(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def pnp_min_inliers(self) -> int: ...
+    def pnp_min_inliers(self) -> int:
+        """
+        Least PnP inliers (ORB-SLAM: 10).
+        """
     @pnp_min_inliers.setter
-    def pnp_min_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def pnp_min_inliers(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def pnp_reprojection_error(self) -> float: ...
+    def pnp_reprojection_error(self) -> float:
+        """
+        Inlier reprojection error of relocalisation's PnP (level-0 px).
+        """
     @pnp_reprojection_error.setter
-    def pnp_reprojection_error(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def pnp_reprojection_error(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def prior_check_ratio(self) -> float:
         """
-        Motion-model inliers below this fraction of the last frame's trigger the prior check (<= 0: off).
+        Motion-model inliers below this fraction of the last frame's trigger the prior check: the frame is tracked again without the prior (<= 0: off).
         """
     @prior_check_ratio.setter
-    def prior_check_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def prior_check_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def reference_min_matches(self) -> int: ...
+    def reference_min_matches(self) -> int:
+        """
+        Descriptor matches against the reference keyframe needed to try its pose (ORB-SLAM: 15).
+        """
     @reference_min_matches.setter
-    def reference_min_matches(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def reference_min_matches(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def relocalization_keyframes(self) -> int:
         """
-        Keyframes tried when relocalising (reference, then the newest).
+        Keyframes tried when relocalising (the reference, then the newest).
         """
     @relocalization_keyframes.setter
-    def relocalization_keyframes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    def relocalization_keyframes(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
-    def relocalization_margin(self) -> float: ...
+    def relocalization_margin(self) -> float:
+        """
+        In the prior check, relocalisation replaces the best hypothesis along the motion only with this many times its score.
+        """
     @relocalization_margin.setter
-    def relocalization_margin(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def relocalization_margin(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def relocalization_max_frames(self) -> int:
         """
-        Lost frames before a new map is started.
+        Lost frames before a new map is started at the predicted pose.
         """
     @relocalization_max_frames.setter
     def relocalization_max_frames(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
-    def relocalization_min_inliers(self) -> int: ...
+    def relocalization_min_inliers(self) -> int:
+        """
+        Inliers needed to accept a relocalisation, and in the fps frames after it (ORB-SLAM: 50).
+        """
     @relocalization_min_inliers.setter
     def relocalization_min_inliers(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
-    def relocalization_min_matches(self) -> int: ...
+    def relocalization_min_matches(self) -> int:
+        """
+        Matches a keyframe needs to be tried by relocalisation (ORB-SLAM: 15).
+        """
     @relocalization_min_matches.setter
     def relocalization_min_matches(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
-    def relocalization_ratio(self) -> float: ...
+    def relocalization_ratio(self) -> float:
+        """
+        Ratio test of relocalisation's brute-force matching (ORB-SLAM: 0.75).
+        """
     @relocalization_ratio.setter
-    def relocalization_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def relocalization_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def report_tentative_objects(self) -> bool:
         """
         Also report tentative (not yet confirmed) tracks in out.objects, posed from their detection.
         """
     @report_tentative_objects.setter
-    def report_tentative_objects(self, arg0: bool) -> None: ...
+    def report_tentative_objects(self, arg1: bool) -> None: ...
     @property
     def scale_factor(self) -> float:
         """
@@ -1042,7 +1132,7 @@ class Config:
     @property
     def sort(self) -> SortConfig:
         """
-        motslam mode: SortConfig of the object tracker.
+        motslam mode: SortConfig of the 2D multi-object tracker.
         """
     @sort.setter
     def sort(self, arg0: SortConfig) -> None: ...
@@ -1053,7 +1143,7 @@ class Config:
         """
     @static_object_max_speed.setter
     def static_object_max_speed(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def static_object_min_samples(self) -> int:
@@ -1062,7 +1152,7 @@ class Config:
         """
     @static_object_min_samples.setter
     def static_object_min_samples(
-        self, arg0: typing.SupportsInt | typing.SupportsIndex
+        self, arg1: typing.SupportsInt | typing.SupportsIndex
     ) -> None: ...
     @property
     def static_object_speed_ratio(self) -> float:
@@ -1071,7 +1161,7 @@ class Config:
         """
     @static_object_speed_ratio.setter
     def static_object_speed_ratio(
-        self, arg0: typing.SupportsFloat | typing.SupportsIndex
+        self, arg1: typing.SupportsFloat | typing.SupportsIndex
     ) -> None: ...
     @property
     def static_object_window(self) -> float:
@@ -1079,11 +1169,14 @@ class Config:
         Seconds of object positions behind the static test (least-squares slope).
         """
     @static_object_window.setter
-    def static_object_window(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def static_object_window(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
-    def virtual_baseline(self) -> float: ...
+    def virtual_baseline(self) -> float:
+        """
+        Virtual stereo baseline (m) of the depth residual in local BA; <= 0 leaves depth out.
+        """
     @virtual_baseline.setter
-    def virtual_baseline(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    def virtual_baseline(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
 
 class TrackedObject:
     """
@@ -1273,6 +1366,14 @@ def box3d_corners(boxes: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
 def box3d_to_pose(boxes: typing.Any) -> tuple:
     """
     (T_co (N, 4, 4), dims (N, 3) [h, w, l]) of KITTI boxes (N, 7): the object frame has its origin at the geometric centre, location + (0, -h/2, 0), and axes R_y(ry). Non-finite rows give NaN rows.
+    """
+
+def config_fields() -> list:
+    """
+    The field table of Config, one dict per scalar setting in settings-file order: key (as in
+    settings files, 'orb.n_features'), attribute (the path from a Python Config, 'n_features' or
+    'sort.max_age'), group ('', 'orb' or 'sort'), type ('bool', 'int' or 'float'), doc, and for
+    numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.
     """
 
 def detection_track_ids(

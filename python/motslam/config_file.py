@@ -1,8 +1,10 @@
 """Settings files: :class:`motslam.Config` to and from plain dicts, YAML and JSON.
 
-``motslam.Config`` is the C++ settings struct bound by pybind11. Its fields are found by
-introspection (every ``property`` of the class), so a field added to the binding is saved and
-loaded without a change here. The dict form nests two groups and keeps the rest flat::
+``motslam.Config`` is the C++ settings struct bound by pybind11 from its field table
+(``config.h``; :func:`motslam._core.config_fields`). Its fields are found by introspection
+(every ``property`` of the class) and the groups from the table, so a field added to the table
+is saved and loaded without a change here. The dict form nests the groups and keeps the rest
+flat::
 
     camera: {fx: 721.5377, fy: 721.5377, cx: 609.5593, cy: 172.854, width: 1242, height: 375}
     orb: {n_features: 2000, scale_factor: 1.2, n_levels: 8, ini_fast: 20, min_fast: 7}
@@ -27,8 +29,9 @@ import yaml
 
 from motslam import _core
 
-#: ``Config`` fields saved under ``orb:`` (the ORB extractor's settings).
-ORB_FIELDS = ("n_features", "scale_factor", "n_levels", "ini_fast", "min_fast")
+#: ``Config`` fields saved under ``orb:`` (the ORB extractor's settings, flat attributes of a
+#: Python ``Config``).
+ORB_FIELDS = tuple(f["attribute"] for f in _core.config_fields() if f["group"] == "orb")
 #: ``PinholeCamera`` fields saved under ``camera:``, in constructor order.
 CAMERA_FIELDS = ("fx", "fy", "cx", "cy", "width", "height")
 _CAMERA_TYPES: dict[str, type] = {

@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from motslam import _core
 from motslam.frame import Detections, FrameInput
-from motslam.validation import validate_config, validate_frame
+from motslam.validation import validate_frame
 
 Config = _core.Config
 StepResult = _core.StepResult
@@ -35,8 +35,9 @@ class System:
     """
 
     def __init__(self, config: _core.Config) -> None:
-        validate_config(config)
-        self._engine = _core.System(config)
+        if not isinstance(config, _core.Config):
+            raise ValueError(f"config: expected a motslam.Config, got {type(config).__name__}")
+        self._engine = _core.System(config)  # checks the settings (Config.check)
         self._last_timestamp: float | None = None
 
     @property
@@ -93,7 +94,6 @@ class System:
         nothing is half-loaded: the caller's systems are untouched.
         """
         engine = _core.System.load(os.fspath(path))
-        validate_config(engine.config)
         system = cls.__new__(cls)
         system._engine = engine
         system._last_timestamp = engine.last_timestamp()

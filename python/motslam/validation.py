@@ -34,15 +34,14 @@ number of rows of ``boxes``; every other field must have N rows.
 
 Empty detections (N = 0) are valid.
 
-Settings: :func:`validate_config` checks a :class:`motslam._core.Config` (positive sizes,
-thresholds and ratios in range, finite numbers, a camera with a positive size).
+Settings: :func:`validate_config` checks a :class:`motslam._core.Config` with the engine's own
+rules (``Config.check``).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -379,165 +378,17 @@ def validate_frame(frame: FrameInput, camera: _core.PinholeCamera | None = None)
 # --- settings ---------------------------------------------------------------------------------
 
 
-def _at_least(lo: float) -> Callable[[float], bool]:
-    return lambda v: v >= lo
-
-
-def _positive(v: float) -> bool:
-    return v > 0
-
-
-def _ratio(v: float) -> bool:
-    return 0.0 < v <= 1.0
-
-
-def _unit(v: float) -> bool:
-    return 0.0 <= v <= 1.0
-
-
-def _any_finite(v: float) -> bool:
-    return True
-
-
-#: Config attribute -> (test, expected form). Every numeric attribute of Config has one
-#: (a test checks that), so a new setting gets a rule when it is added; a rule whose setting
-#: the running engine lacks (an older build) is skipped.
-CONFIG_RULES: dict[str, tuple[Callable[[float], bool], str]] = {
-    "n_features": (_at_least(1), "an integer >= 1"),
-    "scale_factor": (lambda v: v > 1.0, "a number > 1"),
-    "n_levels": (_at_least(1), "an integer >= 1"),
-    "ini_fast": (lambda v: 1 <= v <= 255, "an integer in 1..255"),
-    "min_fast": (lambda v: 1 <= v <= 255, "an integer in 1..255 (<= ini_fast)"),
-    "fps": (_positive, "a number > 0 (Hz)"),
-    "min_depth": (_at_least(0.0), "a number >= 0 (m)"),
-    "max_depth": (_positive, "a number > min_depth (m)"),
-    "close_depth": (_positive, "a number > 0 (m)"),
-    "init_min_depth_features": (_at_least(1), "an integer >= 1"),
-    "mono_init_min_matches": (_at_least(1), "an integer >= 1"),
-    "mono_init_min_points": (_at_least(1), "an integer >= 1"),
-    "motion_search_radius": (_positive, "a number > 0 (px)"),
-    "motion_search_radius_mono": (_positive, "a number > 0 (px)"),
-    "motion_min_matches": (_at_least(0), "an integer >= 0"),
-    "local_search_radius": (_positive, "a number > 0"),
-    "min_pose_inliers": (_at_least(1), "an integer >= 1"),
-    "reference_min_matches": (_at_least(1), "an integer >= 1"),
-    "min_tracked_inliers": (_at_least(1), "an integer >= 1"),
-    "max_local_keyframes_tracking": (_at_least(1), "an integer >= 1"),
-    "local_map_neighbours": (_at_least(0), "an integer >= 0"),
-    "keyframe_ratio": (_ratio, "a ratio in (0, 1]"),
-    "keyframe_ratio_mono": (_ratio, "a ratio in (0, 1]"),
-    "close_tracked_min": (_at_least(0), "an integer >= 0"),
-    "close_untracked_min": (_at_least(0), "an integer >= 0"),
-    "keyframe_min_new_points": (_at_least(0), "an integer >= 0"),
-    "virtual_baseline": (_any_finite, "a finite number (m; <= 0 leaves depth out of the BA)"),
-    "covisibility_min_weight": (_at_least(1), "an integer >= 1"),
-    "max_local_keyframes_ba": (_at_least(1), "an integer >= 1"),
-    "ba_iterations_robust": (_at_least(0), "an integer >= 0"),
-    "ba_iterations_refine": (_at_least(0), "an integer >= 0"),
-    "cull_found_ratio": (_unit, "a ratio in [0, 1]"),
-    "cull_min_observations": (_at_least(0), "an integer >= 0"),
-    "keyframe_redundancy": (_ratio, "a ratio in (0, 1]"),
-    "max_keyframes": (_at_least(0), "0 (unlimited) or an integer >= max_local_keyframes_ba"),
-    "keyframe_min_frames": (_at_least(0), "an integer >= 0"),
-    "keyframe_min_frames_mono": (_at_least(0), "an integer >= 0"),
-    "keyframe_urgent_ratio_mono": (_unit, "a fraction in [0, 1]"),
-    "prior_check_ratio": (_any_finite, "a finite number (<= 0 switches the prior check off)"),
-    "depth_check_tolerance": (_positive, "a number > 0 (relative depth error)"),
-    "depth_check_max_fraction": (_unit, "a fraction in [0, 1]"),
-    "relocalization_margin": (_positive, "a number > 0"),
-    "relocalization_keyframes": (_at_least(0), "an integer >= 0"),
-    "relocalization_ratio": (_ratio, "a ratio in (0, 1]"),
-    "relocalization_min_matches": (_at_least(4), "an integer >= 4 (PnP needs 4 points)"),
-    "pnp_iterations": (_at_least(1), "an integer >= 1"),
-    "pnp_reprojection_error": (_positive, "a number > 0 (px)"),
-    "pnp_min_inliers": (_at_least(4), "an integer >= 4 (PnP needs 4 points)"),
-    "relocalization_min_inliers": (_at_least(1), "an integer >= 1"),
-    "relocalization_max_frames": (_at_least(0), "an integer >= 0"),
-    "min_detection_score": (_unit, "a score in [0, 1]"),
-    "mask_margin_px": (_at_least(0), "an integer >= 0 (px)"),
-    "missed_track_frames": (_at_least(0), "an integer >= 0"),
-    "max_fixed_keyframes_ba": (_any_finite, "an integer (< 0: twice the free keyframes)"),
-    "object_depth_edge_ratio": (_positive, "a number > 0 (fraction of the keypoint's depth)"),
-    "object_depth_edge_radius_px": (_at_least(0), "an integer >= 0 (px)"),
-    "object_box_margin": (_at_least(0.0), "a number >= 0 (m)"),
-    "object_search_radius_px": (_positive, "a number > 0 (px)"),
-    "object_min_points_pose": (_at_least(3), "an integer >= 3 (a pose needs 3 points)"),
-    "object_velocity_smoothing": (_ratio, "a weight in (0, 1]"),
-    "object_ba_max_keyframes": (_at_least(1), "an integer >= 1"),
-    "object_prior_sigma_translation": (_positive, "a number > 0 (m)"),
-    "object_prior_sigma_rotation": (_positive, "a number > 0 (rad)"),
-    "object_smoothness_sigma_translation": (_positive, "a number > 0 (m)"),
-    "object_smoothness_sigma_rotation": (_positive, "a number > 0 (rad)"),
-    "object_detection_depth_sigma": (_positive, "a number > 0 (fraction of the range)"),
-    "object_standing_fusion_max_speed": (
-        _any_finite,
-        "a finite number (m/s; <= 0 switches it off)",
-    ),
-    "static_object_max_speed": (
-        _any_finite,
-        "a finite number (m/s; <= 0 switches static objects off)",
-    ),
-    "static_object_speed_ratio": (_at_least(0.0), "a number >= 0 (of the camera's speed)"),
-    "static_object_window": (_positive, "a number > 0 (s)"),
-    "static_object_min_samples": (_at_least(2), "an integer >= 2 (a slope needs 2 positions)"),
-}
-
-_MODES = ("motslam", "rgbd", "mono")
-
-
 def validate_config(config: _core.Config) -> None:
     """Checks the settings of ``config``; raises ``ValueError`` naming the first bad one.
 
-    Every numeric setting must be finite and satisfy its rule of :data:`CONFIG_RULES`; also
-    ``min_fast <= ini_fast``, ``min_depth < max_depth``, ``max_keyframes`` 0 or at least
-    ``max_local_keyframes_ba`` (the bound never cuts into the local BA's window), ``mode``
-    one of 'motslam', 'rgbd', 'mono', a ``sort`` (SortConfig) in range, and a camera with
-    finite intrinsics, fx, fy > 0 and width, height > 0.
+    The rules are the engine's own (``Config.check``, from the field table in ``config.h``;
+    :func:`motslam._core.config_fields` lists every setting with its range): each number
+    finite and in its range, ``min_fast <= ini_fast``, ``min_depth < max_depth`` and
+    ``max_keyframes`` 0 or at least ``max_local_keyframes_ba``. ``motslam.System`` applies the
+    same check when it is made.
     """
     from motslam import _core
 
     if not isinstance(config, _core.Config):
         raise ValueError(f"config: expected a motslam.Config, got {type(config).__name__}")
-    for name, (test, form) in CONFIG_RULES.items():
-        if not hasattr(config, name):  # a setting this build of the engine does not have
-            continue
-        value = getattr(config, name)
-        if isinstance(value, bool) or not math.isfinite(value) or not test(value):
-            raise ValueError(f"Config.{name}: expected {form}, got {value!r}")
-    if config.min_fast > config.ini_fast:
-        raise ValueError(
-            f"Config.min_fast: expected an integer <= ini_fast ({config.ini_fast}), "
-            f"got {config.min_fast}"
-        )
-    if not config.min_depth < config.max_depth:
-        raise ValueError(
-            f"Config.max_depth: expected a number > min_depth ({config.min_depth}), "
-            f"got {config.max_depth}"
-        )
-    max_keyframes = getattr(config, "max_keyframes", 0)
-    if max_keyframes != 0 and max_keyframes < config.max_local_keyframes_ba:
-        raise ValueError(
-            "Config.max_keyframes: expected 0 (unlimited) or an integer >= "
-            f"max_local_keyframes_ba ({config.max_local_keyframes_ba}), got {max_keyframes}"
-        )
-    sort = getattr(config, "sort", None)
-    if sort is not None:
-        iou, max_age, min_hits = sort.iou_threshold, sort.max_age, sort.min_hits
-        if not (0.0 <= iou <= 1.0 and max_age >= 0 and min_hits >= 0):
-            raise ValueError(
-                "Config.sort: expected iou_threshold in [0, 1], max_age >= 0 and min_hits >= 0, "
-                f"got iou_threshold={iou}, max_age={max_age}, min_hits={min_hits}"
-            )
-    if config.mode not in _MODES:
-        raise ValueError(f"Config.mode: expected one of {_MODES}, got {config.mode!r}")
-    cam = config.camera
-    intrinsics = (cam.fx, cam.fy, cam.cx, cam.cy)
-    if not all(math.isfinite(v) for v in intrinsics) or cam.fx <= 0 or cam.fy <= 0:
-        raise ValueError(
-            f"Config.camera: expected finite intrinsics with fx, fy > 0, got "
-            f"fx={cam.fx}, fy={cam.fy}, cx={cam.cx}, cy={cam.cy}"
-        )
-    if cam.width <= 0 or cam.height <= 0:
-        raise ValueError(
-            f"Config.camera: expected width, height > 0, got {cam.width} x {cam.height}"
-        )
+    config.check()

@@ -24,7 +24,6 @@ from test_fuzz_arrays import (
     crash_fixed,
     finite_or_special,
     fuzz_summary,  # noqa: F401  (the case count)
-    known,
     mostly,
     outcome,
     scalars,
@@ -33,7 +32,7 @@ from test_fuzz_arrays import (
 import motslam
 from motslam import _core
 from motslam.frame import Detections, FrameInput
-from motslam.validation import CONFIG_RULES, validate_config, validate_frame
+from motslam.validation import validate_config, validate_frame
 
 H, W = 64, 96
 CAMERA = _core.PinholeCamera(60.0, 60.0, 48.0, 32.0, W, H)
@@ -300,9 +299,10 @@ def test_validation_is_at_least_as_strict_as_the_engine(
     _assert_clean(result)
 
 
-_SETTINGS = {n: getattr(_core.Config(), n) for n in CONFIG_RULES if hasattr(_core.Config(), n)}
-_INT_SETTINGS = sorted(n for n, v in _SETTINGS.items() if isinstance(v, int))
-_FLOAT_SETTINGS = sorted(set(_SETTINGS) - set(_INT_SETTINGS))
+# Every numeric setting of the engine's field table (Config.sort's are set through its struct).
+_NUMERIC = [f for f in _core.config_fields() if f["type"] != "bool" and f["group"] != "sort"]
+_INT_SETTINGS = sorted(f["attribute"] for f in _NUMERIC if f["type"] == "int")
+_FLOAT_SETTINGS = sorted(f["attribute"] for f in _NUMERIC if f["type"] == "float")
 
 
 @FUZZ
@@ -336,9 +336,12 @@ def test_config_and_system(
         return
     if outcome("validate_config", lambda: _passes(lambda: validate_config(config))) is None:
         return
-    system = outcome("_core.System(config)", lambda: _core.System(config))
-    if known("a valid Config the engine refuses", system is None):
-        return
+    try:
+        system = _core.System(config)
+    except ValueError as error:
+        raise AssertionError(
+            f"validate_config passed a Config the engine refuses: {error}"
+        ) from None
     image, depth = frame
     for i in range(2):
         _assert_clean(system.step(image, depth=depth, timestamp=float(i)))

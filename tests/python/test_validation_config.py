@@ -1,32 +1,78 @@
-"""validate_config: every numeric setting of Config has a rule; bad settings are named."""
+"""Config.check (through validate_config): every numeric setting of Config is in the engine's
+field table with a range; settings out of range, and rules between settings, are named."""
 
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from motslam import _core
-from motslam.validation import CONFIG_RULES, validate_config
+from motslam.validation import validate_config
+
+FIELDS = _core.config_fields()
+NUMERIC = [f for f in FIELDS if f["type"] != "bool"]
 
 
-def _numeric_settings() -> list[str]:
-    config = _core.Config()
-    names = []
-    for name in dir(config):
+def _numeric_settings(obj: object) -> set[str]:
+    names = set()
+    for name in dir(obj):
         if name.startswith("_"):
             continue
-        value = getattr(config, name)
+        value = getattr(obj, name)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            names.append(name)
+            names.add(name)
     return names
 
 
-def test_every_numeric_setting_has_a_rule() -> None:
-    settings = set(_numeric_settings())
-    missing = sorted(settings - set(CONFIG_RULES))
-    assert not missing, f"add a rule to motslam.validation.CONFIG_RULES for {missing}"
+def test_every_numeric_setting_is_in_the_field_table() -> None:
+    config = _core.Config()
+    attributes = {f["attribute"] for f in NUMERIC}
+    bound = _numeric_settings(config) | {f"sort.{n}" for n in _numeric_settings(config.sort)}
+    assert bound == attributes
+    keys = [f["key"] for f in FIELDS]
+    assert len(keys) == len(set(keys))
+
+
+def _set(config: Any, attribute: str, value: float) -> None:
+    if attribute.startswith("sort."):
+        sort = config.sort
+        setattr(sort, attribute.removeprefix("sort."), value)
+        config.sort = sort
+    else:
+        setattr(config, attribute, value)
+
+
+def _outside(field: dict[str, Any]) -> list[float]:
+    """Values just outside the field's range (NaN and inf for every real)."""
+    integer = field["type"] == "int"
+    step = 1 if integer else 1e-9
+    out: list[float] = [] if integer else [math.nan, math.inf, -math.inf]
+    if math.isfinite(field["lo"]):
+        out.append(field["lo"] if field["lo_open"] else field["lo"] - step)
+    if math.isfinite(field["hi"]):
+        out.append(field["hi"] if field["hi_open"] else field["hi"] + step)
+    return [int(v) if integer else v for v in out]
+
+
+@pytest.mark.parametrize("field", NUMERIC, ids=[f["key"] for f in NUMERIC])
+def test_every_range_is_enforced_at_its_bounds(field: dict[str, Any]) -> None:
+    name = field["attribute"]
+    for value in _outside(field):
+        config = _core.Config()
+        _set(config, name, value)
+        expected = re.escape(f"Config.{name}: expected {field['expected']}, got")
+        with pytest.raises(ValueError, match=f"^{expected}"):
+            config.check()
+    # The bounds themselves, when closed, are inside (with min_fast <= ini_fast kept).
+    for bound, is_open in ((field["lo"], field["lo_open"]), (field["hi"], field["hi_open"])):
+        if math.isfinite(bound) and not is_open:
+            config = _core.Config(ini_fast=255, min_fast=1)
+            _set(config, name, int(bound) if field["type"] == "int" else bound)
+            config.check()
 
 
 def test_defaults_and_a_small_camera_are_valid() -> None:
@@ -137,16 +183,41 @@ BAD: list[tuple[str, float]] = [
 @pytest.mark.parametrize(("name", "value"), BAD)
 def test_bad_settings_raise_naming_them(name: str, value: float) -> None:
     config = _core.Config()
-    if not hasattr(config, name):
-        pytest.skip(f"the installed engine has no setting {name} (an older build)")
     setattr(config, name, value)
     with pytest.raises(ValueError, match=rf"^Config\.{name}: expected .*, got"):
         validate_config(config)
+    with pytest.raises(ValueError, match=rf"^Config\.{name}: expected .*, got"):
+        _core.System(config)  # the engine refuses what validate_config refuses
 
 
-def test_every_rule_rejects_something() -> None:
-    # max_fixed_keyframes_ba takes any integer (< 0 means twice the free keyframes).
-    assert {name for name, _ in BAD} == set(CONFIG_RULES) - {"max_fixed_keyframes_ba"}
+def test_every_setting_has_a_bad_value_above() -> None:
+    # max_fixed_keyframes_ba takes any integer (< 0 means twice the free keyframes); the SORT
+    # settings are checked through their struct below.
+    numeric = {f["attribute"] for f in NUMERIC if f["group"] != "sort"}
+    assert {name for name, _ in BAD} == numeric - {"max_fixed_keyframes_ba"}
+
+
+def test_messages_read_as_python_would_write_them() -> None:
+    cases = [
+        (_core.Config(fps=-1.0), "Config.fps: expected a number > 0 (Hz), got -1.0"),
+        (
+            _core.Config(keyframe_ratio=1.01),
+            "Config.keyframe_ratio: expected a number in (0, 1], got 1.01",
+        ),
+        (_core.Config(ini_fast=256), "Config.ini_fast: expected an integer in 1..255, got 256"),
+        (
+            _core.Config(min_depth=1e-05, max_depth=math.nan),
+            "Config.max_depth: expected a number > 0 (m; > min_depth), got nan",
+        ),
+        (
+            _core.Config(object_box_margin=-2e-20),
+            "Config.object_box_margin: expected a number >= 0 (m), got -2e-20",
+        ),
+    ]
+    for config, message in cases:
+        with pytest.raises(ValueError) as error:
+            config.check()
+        assert str(error.value) == message
 
 
 def test_cross_setting_rules() -> None:
@@ -188,10 +259,31 @@ def test_the_sort_settings_are_checked() -> None:
     sort = config.sort
     sort.iou_threshold = 1.5  # SortConfig's constructor refuses it; its attribute does not
     config.sort = sort
-    with pytest.raises(ValueError, match=r"^Config\.sort: expected iou_threshold in \[0, 1\]"):
+    with pytest.raises(
+        ValueError, match=r"^Config\.sort\.iou_threshold: expected a number in \[0, 1\], got 1\.5"
+    ):
         validate_config(config)
 
 
 def test_not_a_config() -> None:
     with pytest.raises(ValueError, match="^config: expected a motslam.Config"):
         validate_config({"n_features": 10})  # type: ignore[arg-type]
+
+
+def _members(header: Path, struct: str) -> set[str]:
+    """Names of the bool / int / double data members declared in ``struct`` of a header."""
+    text = header.read_text()
+    body = re.search(rf"^struct {struct} {{\n(.*?)^}};", text, re.S | re.M)
+    assert body is not None, f"struct {struct} not found in {header}"
+    return set(re.findall(r"^\s+(?:bool|int|double)\s+(\w+)\s*=", body.group(1), re.M))
+
+
+def test_every_member_of_config_is_in_the_field_table() -> None:
+    """A member added to Config (or OrbConfig, SortConfig) but not to visit_config_fields
+    would be missed by the checks, the bindings and the archive alike; this reads the headers,
+    so it holds on any compiler."""
+    include = Path(__file__).resolve().parents[2] / "cpp" / "include" / "motslam"
+    declared = _members(include / "config.h", "Config")
+    declared |= {f"orb.{n}" for n in _members(include / "features/orb_extractor.h", "OrbConfig")}
+    declared |= {f"sort.{n}" for n in _members(include / "objects/sort_tracker.h", "SortConfig")}
+    assert declared == {f["key"] for f in FIELDS}

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "bindings.h"
+#include "motslam/config.h"
 #include "motslam/objects/hungarian.h"
 #include "motslam/objects/keypoint_labels.h"
 #include "motslam/objects/sort_tracker.h"
@@ -184,33 +185,32 @@ finite matrix gives min(N, M) pairs, scipy.optimize.linear_sum_assignment's opti
 ValueError for NaN or -inf entries or a non-2D cost.)doc");
 
   const SortConfig d;
-  py::class_<SortConfig>(m, "SortConfig", "Settings of SortTracker (see sort_tracker.h).")
-      .def(py::init([](double iou_threshold, int max_age, int min_hits, bool class_aware,
-                       bool persistent_confirmation) {
-             SortConfig c;
-             c.iou_threshold = iou_threshold;
-             c.max_age = max_age;
-             c.min_hits = min_hits;
-             c.class_aware = class_aware;
-             c.persistent_confirmation = persistent_confirmation;
-             c.validate();
-             return c;
-           }),
-           py::arg("iou_threshold") = d.iou_threshold, py::arg("max_age") = d.max_age,
-           py::arg("min_hits") = d.min_hits, py::arg("class_aware") = d.class_aware,
-           py::arg("persistent_confirmation") = d.persistent_confirmation,
-           "Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0 "
-           "and min_hits >= 0.")
-      .def_readwrite("iou_threshold", &SortConfig::iou_threshold,
-                     "Matches with IoU below this are rejected.")
-      .def_readwrite("max_age", &SortConfig::max_age,
-                     "The paper's delta: a track unseen for more frames than this is erased.")
-      .def_readwrite("min_hits", &SortConfig::min_hits,
-                     "Matches in a row (after the creating detection) before confirmation.")
-      .def_readwrite("class_aware", &SortConfig::class_aware,
-                     "A detection only matches tracks of its label.")
-      .def_readwrite("persistent_confirmation", &SortConfig::persistent_confirmation,
-                     "A confirmed track stays confirmed until erased.")
+  py::class_<SortConfig> sort_config(m, "SortConfig",
+                                     "Settings of SortTracker (see sort_tracker.h).");
+  sort_config.def(py::init([](double iou_threshold, int max_age, int min_hits,
+                              bool class_aware, bool persistent_confirmation) {
+                    SortConfig c;
+                    c.iou_threshold = iou_threshold;
+                    c.max_age = max_age;
+                    c.min_hits = min_hits;
+                    c.class_aware = class_aware;
+                    c.persistent_confirmation = persistent_confirmation;
+                    c.validate();
+                    return c;
+                  }),
+                  py::arg("iou_threshold") = d.iou_threshold, py::arg("max_age") = d.max_age,
+                  py::arg("min_hits") = d.min_hits, py::arg("class_aware") = d.class_aware,
+                  py::arg("persistent_confirmation") = d.persistent_confirmation,
+                  "Raises ValueError naming the field unless 0 <= iou_threshold <= 1, "
+                  "max_age >= 0 and min_hits >= 0.");
+  // The attributes and their docs come from Config's field table (config.h).
+  visit_config_fields([&](const auto& f) {
+    using F = std::decay_t<decltype(f)>;
+    if constexpr (std::is_same_v<typename F::group_type, SortConfig>) {
+      sort_config.def_readwrite(f.name, f.member, f.doc);
+    }
+  });
+  sort_config
       .def("__repr__", [](const SortConfig& c) {
         return "SortConfig(iou_threshold=" + std::to_string(c.iou_threshold) +
                ", max_age=" + std::to_string(c.max_age) + ", min_hits=" +

@@ -1,12 +1,20 @@
 #pragma once
 
-// Settings of the SLAM system (System, Tracker, LocalMapper), with ORB-SLAM3's values as
-// defaults where it has one.
+// Settings of the SLAM system (System, Tracker, LocalMapper, ObjectTracker), with ORB-SLAM3's
+// values as defaults where it has one.
+//
+// Every scalar setting is listed once, in visit_config_fields below: its name, where it lives
+// (a member pointer), the range it must lie in and a one-line description. That one table
+// drives Config::check(), the Python bindings (attributes and docstrings), the settings files
+// written by `motslam run` and the archive of System::save, so a new setting cannot be
+// forgotten in one of them. Measurements behind the defaults are in docs/experiments.md.
 
+#include <limits>
 #include <string>
+#include <type_traits>
 
-#include "motslam/geometry/camera.h"
 #include "motslam/features/orb_extractor.h"
+#include "motslam/geometry/camera.h"
 #include "motslam/objects/sort_tracker.h"
 
 namespace motslam {
@@ -29,232 +37,449 @@ struct Config {
   PinholeCamera camera{721.5377, 721.5377, 609.5593, 172.854, 1242, 375};
   OrbConfig orb;
   Mode mode = Mode::kMotslam;
-  /// Frame rate (Hz): a keyframe is forced after this many frames (ORB-SLAM's mMaxFrames).
   double fps = 10.0;
 
   // --- depth ---
-  /// Depths outside (min_depth, max_depth] metres are treated as missing.
   double min_depth = 0.1;
   double max_depth = 80.0;
-  /// Keypoints nearer than this are "close" (ORB-SLAM's mThDepth, 40 baselines of a stereo
-  /// rig); they drive the keyframe decision and are lifted first into new points.
+  /// ORB-SLAM's mThDepth (40 baselines of a stereo rig): close points drive the keyframe
+  /// decision and are lifted first into new points.
   double close_depth = 20.0;
 
   // --- initialisation ---
-  /// The first map is made from the first frame with at least this many keypoints with depth.
   int init_min_depth_features = 500;
-  /// Monocular (two-view) initialisation: a reference frame needs more keypoints than this and
-  /// is replaced when fewer descriptor matches than this link it to the current frame
-  /// (ORB-SLAM: 100).
   int mono_init_min_matches = 100;
-  /// The two initial keyframes must share at least this many points after the global BA, or
-  /// the initialisation is undone (ORB-SLAM: 50).
   int mono_init_min_points = 50;
 
   // --- tracking ---
-  /// Projection-search radius of the motion model, level-0 pixels at octave 0 (ORB-SLAM: 7
-  /// with depth, 15 monocular); doubled once when fewer than motion_min_matches are found.
   double motion_search_radius = 7.0;
   int motion_min_matches = 20;
-  /// The same radius in kMono (ORB-SLAM: 15).
   double motion_search_radius_mono = 15.0;
-  /// Projection-search radius factor against the local map (ORB-SLAM's th: 3 for RGB-D); the
-  /// radius is th * (2.5 when seen almost head-on, else 4) * scale of the predicted level.
+  /// ORB-SLAM's th for RGB-D: the radius is th * (2.5 when seen almost head-on, else 4) * the
+  /// scale of the predicted level.
   double local_search_radius = 3.0;
-  /// Matches (inliers) needed by the motion-model / reference-keyframe step.
   int min_pose_inliers = 10;
-  /// Descriptor matches against the reference keyframe needed to try that pose (ORB-SLAM: 15).
   int reference_min_matches = 15;
-  /// Inliers after the local-map search for the frame to be tracked (ORB-SLAM: 30).
   int min_tracked_inliers = 30;
-  /// Largest number of keyframes in the tracking local map (ORB-SLAM: 80).
   int max_local_keyframes_tracking = 80;
-  /// Neighbour keyframes taken from each keyframe of the tracking local map (ORB-SLAM: 10).
   int local_map_neighbours = 10;
-  /// Check of the motion prior: a frame tracked through the constant-velocity model with fewer
-  /// than this fraction of the last frame's inliers (a repeated or skipped frame, a sudden jolt)
-  /// is tracked again without the prior (relocalisation against the reference and recent
-  /// keyframes) and the solution with more inliers is kept. <= 0 disables the check.
+  /// A repeated or skipped frame, or a sudden jolt, leaves the constant-velocity prior with few
+  /// inliers; the frame is then tracked again without the prior and the better solution kept.
   double prior_check_ratio = 0.5;
-  /// With depth, an inlier whose predicted depth differs from the measured one by more than
-  /// this fraction is inconsistent. The prior check also fires when more than
-  /// depth_check_max_fraction of the inliers with depth are, and it ranks its hypotheses (the
-  /// motion prior, 0, 2, 3, 4 and -1 times the velocity, relocalisation) by inliers minus
-  /// inconsistent ones: repetitive facades otherwise give many inliers at a wrong pose.
-  /// Relocalisation rejects a solution with more than this fraction inconsistent too.
+  /// Repetitive facades give many inliers at a wrong pose; the depth of the inliers tells the
+  /// two apart (also used by relocalisation).
   double depth_check_tolerance = 0.2;
   double depth_check_max_fraction = 0.3;
-  /// In the prior check, relocalisation (which ignores the prior) replaces the best hypothesis
-  /// along the motion only when its score is this many times higher and it does not put the
-  /// camera back by more than one frame's motion.
   double relocalization_margin = 1.2;
 
   // --- relocalisation and recovery ---
-  /// Keyframes tried when relocalising: the reference keyframe, then the newest ones.
   int relocalization_keyframes = 10;
-  /// Brute-force descriptor matching against a keyframe's points (ORB-SLAM's SearchByBoW in
-  /// Relocalization: ratio 0.75, TH_LOW); a keyframe needs this many matches to be tried (15).
   double relocalization_ratio = 0.75;
   int relocalization_min_matches = 15;
-  /// PnP RANSAC (cv::solvePnPRansac, EPnP): iterations, inlier reprojection error (level-0 px)
-  /// and least inliers (ORB-SLAM: 300 iterations, 10 inliers).
   int pnp_iterations = 300;
   double pnp_reprojection_error = 4.0;
   int pnp_min_inliers = 10;
-  /// Inliers needed to accept a relocalisation, and after the local-map search in the fps frames
-  /// that follow it (ORB-SLAM: 50).
   int relocalization_min_inliers = 50;
-  /// Lost frames (relocalisation failing) before a new map is started: from the frame's depth
-  /// (kMotslam, kRgbd) or by a new two-view initialisation (kMono), anchored at the
-  /// constant-velocity prediction so that the trajectory stays continuous.
   int relocalization_max_frames = 5;
 
   // --- keyframes ---
-  /// Tracked points vs reference keyframe's (ORB-SLAM: 0.75 with depth, 0.9 monocular).
   double keyframe_ratio = 0.75;
   double keyframe_ratio_mono = 0.9;
-  /// The synchronous mapper is always idle, so ORB-SLAM's "mapper idle" condition becomes a
-  /// least number of frames since the last keyframe (ORB-SLAM's mMinFrames is 0). Monocular
-  /// frames otherwise almost all become keyframes in forward motion (0.3 s per frame); KITTI
-  /// seq06 frames 0-50: 50 keyframes, Sim3 APE 0.037 % with 0; 21 and 0.056 % with 3.
+  /// The mapper runs inside the step, so ORB-SLAM's "mapper idle" condition becomes a least
+  /// number of frames between keyframes; monocular forward motion otherwise makes almost every
+  /// frame a keyframe (docs/experiments.md, keyframe spacing).
   int keyframe_min_frames = 0;
   int keyframe_min_frames_mono = 3;
-  /// Monocular: below this fraction of the reference keyframe's tracked points a keyframe is
-  /// made even before keyframe_min_frames_mono frames passed.
   double keyframe_urgent_ratio_mono = 0.5;
-  /// A keyframe is needed when fewer than close_tracked_min close points are tracked and more
-  /// than close_untracked_min close keypoints are not (ORB-SLAM: 100 and 70).
   int close_tracked_min = 100;
   int close_untracked_min = 70;
-  /// New points per keyframe from depth: every close one, at least this many (ORB-SLAM: 100).
   int keyframe_min_new_points = 100;
 
   // --- objects (kMotslam only; kRgbd, the paper's baseline, and kMono ignore detections) ---
-  /// Detections scoring below this are dropped before SORT (the paper: 0.9).
   double min_detection_score = 0.9;
-  /// SORT on the kept detections' 2D boxes.
   SortConfig sort;
-  /// Instance masks are dilated by this many pixels when labelling keypoints (boxes, when the
-  /// frame has no masks, are grown by it). Labelled keypoints (a confirmed track's id, or
-  /// kUnconfirmedLabel on a detected object without one) stay out of pose optimisation, depth
-  /// lifting and background triangulation. 10 px: keypoints on a mask's border (ORB corners
-  /// sit on silhouettes) otherwise leak into the background; on `dense` (oracle masks, 60
-  /// frames) the APE went from about 24 % of path at 2 px to 0.7-1.1 %.
+  /// Keypoints on a mask's border (ORB corners sit on silhouettes) otherwise leak into the
+  /// background (docs/experiments.md, mask margin).
   int mask_margin_px = 10;
-  /// A confirmed track (matched at least twice) missed for at most this many frames labels
-  /// the keypoints in its predicted box (0: only this frame's detections label keypoints).
-  /// 4: detectors miss a car for a few frames, and its points then enter the background map.
+  /// Detectors miss a car for a few frames, and its points would then enter the background map.
   int missed_track_frames = 4;
 
   // --- object states, foreground points and the object local BA (kMotslam only) ---
-  /// Estimate each confirmed track's 3D state (pose, size, velocity, foreground points). Off:
-  /// 2D tracks only (the MOT stage alone).
   bool object_states = true;
-  /// A foreground keypoint is lifted only where the depth map is smooth: the depths in the
-  /// (2r+1)^2 window around it (r = object_depth_edge_radius_px) stay within this fraction of
-  /// the keypoint's depth (edges of a car mix in the street behind it).
+  /// The edges of a car mix in the depth of the street behind it.
   double object_depth_edge_ratio = 0.1;
   int object_depth_edge_radius_px = 2;
-  /// Lifted points must fall inside the object's 3D box grown by this margin (m) on each side.
   double object_box_margin = 0.3;
-  /// Radius (px, times the keypoint's scale) of the projection search of object points.
   double object_search_radius_px = 7.0;
-  /// Matched foreground points needed for a point-based pose of the object in a frame.
   int object_min_points_pose = 8;
-  /// Exponential smoothing of the object velocity: v = a * measured + (1 - a) * v.
   double object_velocity_smoothing = 0.5;
-  /// Object local bundle adjustment on each keyframe (the paper's e_bg + e_fg).
   bool object_ba = true;
-  /// Newest keyframes per object in the foreground set F' of the object local BA.
   int object_ba_max_keyframes = 5;
-  /// Ablation options, off by default to follow the paper: a weak prior tying each keyframe
-  /// object pose to its 3D detection, and a smoothness (constant-velocity) prior on consecutive
-  /// keyframe object poses. Sigmas in metres and radians.
+  /// Ablations, off by default to follow the paper.
   bool object_ba_detection_prior = false;
   double object_prior_sigma_translation = 1.0;
   double object_prior_sigma_rotation = 0.2;
   bool object_ba_smoothness_prior = false;
   double object_smoothness_sigma_translation = 0.2;
   double object_smoothness_sigma_rotation = 0.05;
-  /// The reported pose of an object posed from its points (or the object BA) in a frame that
-  /// also has its 3D detection: the two centres fused by their uncertainties (information
-  /// weighted mean, ObjectTracker::fuse_outputs; the rotation stays the points'). Off: the
-  /// points' pose as it is. Internal states (the points' object frame, the BA) are unchanged.
+  /// Output only: the points' object frame and the BA keep the points' pose.
   bool object_output_fusion = true;
-  /// Also report tentative tracks (created, not yet confirmed by SORT's min_hits) in the frames
-  /// their detection matched, posed from that detection (StepResult.objects[k].confirmed is
-  /// false). Off, as SORT and the paper: a track's first detection is not reported.
   bool report_tentative_objects = false;
-  /// Standard deviation of a 3D detection's centre along the viewing ray, as a fraction of its
-  /// range (across the ray: a fifth of it; at least 0.05 m each). 0.05: the monocular level of
-  /// DESIGN section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer 0.02.
+  /// 0.05 is the monocular level of the oracle's Box3DNoise (docs/design.md section 6); a
+  /// LiDAR detector (PointRCNN) is nearer 0.02.
   double object_detection_depth_sigma = 0.05;
-  /// The reported centre of an object posed from its 3D detection alone (too few points, as
-  /// far cars): while its detected centres so far move slower than this (m/s, least squares),
-  /// all of them fused by their uncertainties in the world frame (StandingObjectFusion: parked
-  /// cars); its last detection otherwise. <= 0: always the last detection.
+  /// Far parked cars have too few points for a pose of their own; all their detections so far,
+  /// fused in the world frame, place them better than the last one (docs/experiments.md,
+  /// standing-object fusion).
   double object_standing_fusion_max_speed = 4.0;
-  /// Static objects (parked cars): an object whose world centre (from its own foreground
-  /// points or the object BA) moved slower than max(static_object_max_speed,
-  /// static_object_speed_ratio * camera speed) over the last static_object_window seconds
-  /// (least-squares slope of at least static_object_min_samples positions spanning half the
-  /// window) returns its keypoints to the camera tracking and the background map. Keeping
-  /// parked cars out loses the texture of streets lined with them (`parked`, 60 frames, seeds
-  /// 0 and 1: camera SE3 APE 1.56x and 1.57x the rgbd baseline's with this off, 1.28x and
-  /// 1.47x on; examples/eval_motslam_vs_rgbd.py). The ratio absorbs the depth map's scale
-  /// error, which makes a static object seem to move by a few per cent of the camera's speed;
-  /// 0.5 m/s is well below any moving car's speed. A 0.5 s window (3 samples) and a 0.3 ratio
-  /// flag more parked cars sooner but measured no better.
-  /// static_object_max_speed <= 0 turns the feature off; OFF BY DEFAULT for now (0.5 m/s is
-  /// the measured setting): after a sudden 5 m camera jump along a row of parked cars
-  /// (test_system_degenerate.py::test_sudden_large_motion_with_static_objects) the camera
-  /// locks onto the next, identical car and the pose stays behind: 1.6 m error (0.09 m with
-  /// this off; 5.2 m before the motion-prior check counted label-0 inliers only). Until a jump
-  /// is placed on label-0 keypoints alone, the feature stays opt-in.
+  /// Keeping parked cars out of the background loses the texture of streets lined with them.
+  /// Off by default: after a sudden camera jump along a row of identical parked cars the camera
+  /// can lock onto the next car (docs/experiments.md, static objects). The speed ratio absorbs
+  /// the depth map's scale error, which makes a static object seem to move.
   double static_object_max_speed = 0.0;
   double static_object_speed_ratio = 0.15;
   double static_object_window = 1.0;
   int static_object_min_samples = 5;
 
   // --- local mapping ---
-  /// Fuse each new keyframe's points with its neighbours' (ORB-SLAM's SearchInNeighbors): a
-  /// point seen again from a new keyframe keeps one identity instead of being triangulated
-  /// twice. OFF BY DEFAULT: on, a sudden 5.5 m jump along a street whose facades repeat every
-  /// 7.8 m locks onto the wrong facade period (test_system_recovery.py::
-  /// test_sudden_large_motion_is_found: 6.4 m error, 0.10 m off), and 3 skipped frames in
-  /// motslam mode end 0.74 m off, against 0.47 m without the skip (0.2 m more allowed). Camera
-  /// APE with it on (60 frames, seeds 0-4, both modes fusing: examples/eval_motslam_vs_rgbd.py
-  /// --seeds 0 1 2 3 4 on a build with this default flipped, as --set reaches motslam only):
-  /// mixed (parked Sim3 % of path 0.27 0.17 0.40 0.13 0.21, off 0.25 0.21 0.47 0.11 0.17), the
-  /// rgbd baseline better on parked seed 2 (0.16 against 0.38).
+  /// Off by default: along facades that repeat, a sudden jump locks onto the wrong period
+  /// (docs/experiments.md, point fusion).
   bool fuse_points = false;
-  /// Virtual stereo baseline (m) of the depth residual in local BA (ORB-SLAM RGB-D's bf / fx;
-  /// KITTI's stereo rig by default); <= 0 leaves depth out of the BA.
+  /// ORB-SLAM RGB-D's bf / fx (KITTI's stereo rig).
   double virtual_baseline = 0.54;
-  /// Covisibility edges need this many shared points (ORB-SLAM: 15).
   int covisibility_min_weight = 15;
-  /// Keyframes optimised in local BA: the new one and its best covisible neighbours.
   int max_local_keyframes_ba = 20;
-  /// Fixed keyframes in local BA (the second ring, those seeing most local points first);
-  /// < 0: twice the number of free keyframes.
   int max_fixed_keyframes_ba = -1;
-  /// Levenberg-Marquardt iterations of the two local-BA rounds (ORB-SLAM: 5 and 10).
   int ba_iterations_robust = 5;
   int ba_iterations_refine = 10;
-  /// A recent point is culled when found/visible < this (ORB-SLAM: 0.25) ...
   double cull_found_ratio = 0.25;
-  /// ... or when, two keyframes after its creation, fewer keyframes than this observe it.
   int cull_min_observations = 2;
-  /// A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes at
-  /// the same or a finer scale (ORB-SLAM: 0.9).
   double keyframe_redundancy = 0.9;
-  /// A bounded map for long runs (0: unlimited): after each keyframe's local mapping, while
-  /// the map holds more keyframes than this, the oldest one outside the local BA's window (the
-  /// new keyframe, which is the tracker's reference and made from its last frame, and its
-  /// max_local_keyframes_ba - 1 best covisible keyframes) is erased with the points only it
-  /// observed. An exploring camera then forgets the places it left. Must be 0 or at least
-  /// max_local_keyframes_ba (System refuses a Config otherwise).
+  /// ORB-SLAM's keyframe culling rarely fires in forward motion, so an exploring run's map
+  /// grows with the distance driven; a bound makes the camera forget the places it left.
   int max_keyframes = 0;
+
+  /// Throws std::invalid_argument "Config.<name>: expected <form>, got <value>" for the first
+  /// setting out of its range (visit_config_fields) or breaking a rule between settings
+  /// (min_fast <= ini_fast, min_depth < max_depth, max_keyframes 0 or at least
+  /// max_local_keyframes_ba). The camera checks itself when it is made.
+  void check() const;
 };
+
+// --- the field table ---
+
+/// The range a numeric setting must lie in; every real must also be finite.
+struct Range {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false;  ///< lo itself is outside
+  bool hi_open = false;  ///< hi itself is outside
+  /// Appended to the expected form in error messages: the unit, or what a special value means.
+  const char* note = "";
+
+  bool contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  static constexpr Range any(const char* note = "") {
+    return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+            false, false, note};
+  }
+  static constexpr Range at_least(double lo, const char* note = "") {
+    return {lo, std::numeric_limits<double>::infinity(), false, false, note};
+  }
+  static constexpr Range above(double lo, const char* note = "") {
+    return {lo, std::numeric_limits<double>::infinity(), true, false, note};
+  }
+  static constexpr Range closed(double lo, double hi, const char* note = "") {
+    return {lo, hi, false, false, note};
+  }
+  /// (lo, hi]: ratios and weights that may not be zero.
+  static constexpr Range left_open(double lo, double hi, const char* note = "") {
+    return {lo, hi, true, false, note};
+  }
+};
+
+/// "an integer >= 1", "a number in (0, 1] (m)", "a finite number (<= 0: off)": the form a
+/// value of type T in `range` takes, as error messages say it.
+std::string expected_form(const Range& range, bool is_integer);
+
+/// A setting that is a member of Config itself.
+template <typename T>
+struct ConfigField {
+  const char* name;
+  T Config::*member;
+  Range range;
+  const char* doc;
+
+  using group_type = Config;
+  using value_type = T;
+  static constexpr const char* group = "";
+  T& of(Config& c) const { return c.*member; }
+  const T& of(const Config& c) const { return c.*member; }
+};
+
+/// A setting of a nested settings struct (Config::orb, Config::sort).
+template <typename Group, typename T>
+struct GroupField {
+  const char* group;  ///< "orb" or "sort": the struct's member name in Config
+  const char* name;
+  Group Config::*group_member;
+  T Group::*member;
+  Range range;
+  const char* doc;
+  /// Python binds the group's settings as attributes of Config itself (Config.n_features);
+  /// otherwise as a struct of their own (Config.sort.max_age).
+  bool flat_in_python;
+
+  using group_type = Group;
+  using value_type = T;
+
+  T& of(Config& c) const { return (c.*group_member).*member; }
+  const T& of(const Config& c) const { return (c.*group_member).*member; }
+};
+
+/// "orb.n_features" or "fps": the setting's key in settings files and archives.
+template <typename F>
+std::string field_key(const F& f) {
+  return f.group[0] == '\0' ? std::string(f.name) : std::string(f.group) + "." + f.name;
+}
+
+/// "n_features", "sort.max_age" or "fps": the setting's attribute path from a Python Config.
+template <typename T>
+std::string python_path(const ConfigField<T>& f) {
+  return f.name;
+}
+template <typename G, typename T>
+std::string python_path(const GroupField<G, T>& f) {
+  return f.flat_in_python ? std::string(f.name) : field_key(f);
+}
+
+/// Calls v(field) for every scalar (bool, int, double) setting of Config, in the order
+/// settings files list them. The camera and the mode are not scalars and are handled by each
+/// user of the table.
+template <typename V>
+void visit_config_fields(V&& v) {
+  using R = Range;
+  using C = Config;
+  auto orb = [](const char* name, auto OrbConfig::*m, R r, const char* doc) {
+    return GroupField<OrbConfig, std::remove_reference_t<decltype(std::declval<OrbConfig>().*m)>>{
+        "orb", name, &Config::orb, m, r, doc, true};
+  };
+  auto sort = [](const char* name, auto SortConfig::*m, R r, const char* doc) {
+    return GroupField<SortConfig,
+                      std::remove_reference_t<decltype(std::declval<SortConfig>().*m)>>{
+        "sort", name, &Config::sort, m, r, doc, false};
+  };
+  auto f = [](const char* name, auto C::*m, R r, const char* doc) {
+    return ConfigField<std::remove_reference_t<decltype(std::declval<C>().*m)>>{name, m, r, doc};
+  };
+  const R yes_no = R::any();  // booleans have no range
+
+  // ORB features.
+  v(orb("n_features", &OrbConfig::n_features, R::at_least(1), "ORB keypoints per frame."));
+  v(orb("scale_factor", &OrbConfig::scale_factor, R::above(1.0), "ORB pyramid scale step."));
+  v(orb("n_levels", &OrbConfig::n_levels, R::at_least(1), "ORB pyramid levels."));
+  v(orb("ini_fast", &OrbConfig::ini_fast, R::closed(1, 255), "FAST threshold tried first."));
+  v(orb("min_fast", &OrbConfig::min_fast, R::closed(1, 255, "<= ini_fast"),
+        "FAST threshold of a cell where ini_fast finds nothing."));
+  v(f("fps", &C::fps, R::above(0.0, "Hz"),
+      "Frame rate; a keyframe is forced after this many frames (ORB-SLAM's mMaxFrames)."));
+  // Depth.
+  v(f("min_depth", &C::min_depth, R::at_least(0.0, "m"), "Depths <= this (m) are none."));
+  v(f("max_depth", &C::max_depth, R::above(0.0, "m; > min_depth"),
+      "Depths > this (m) are none."));
+  v(f("close_depth", &C::close_depth, R::above(0.0, "m"),
+      "Keypoints nearer than this (m) are close: they drive the keyframe decision and are "
+      "lifted first."));
+  // Initialisation.
+  v(f("init_min_depth_features", &C::init_min_depth_features, R::at_least(1),
+      "Keypoints with depth needed to make the first map from one frame."));
+  v(f("mono_init_min_matches", &C::mono_init_min_matches, R::at_least(1),
+      "Two-view initialisation: matches needed to keep the reference frame (ORB-SLAM: 100)."));
+  v(f("mono_init_min_points", &C::mono_init_min_points, R::at_least(1),
+      "Two-view initialisation: points shared after the global BA, else undone (ORB-SLAM: "
+      "50)."));
+  // Tracking.
+  v(f("motion_search_radius", &C::motion_search_radius, R::above(0.0, "px"),
+      "Motion-model search radius (level-0 px, doubled once when too few matches; ORB-SLAM: "
+      "7 with depth)."));
+  v(f("motion_min_matches", &C::motion_min_matches, R::at_least(0),
+      "Matches below which the motion-model search radius is doubled."));
+  v(f("motion_search_radius_mono", &C::motion_search_radius_mono, R::above(0.0, "px"),
+      "The motion-model search radius in mono mode (ORB-SLAM: 15)."));
+  v(f("local_search_radius", &C::local_search_radius, R::above(0.0),
+      "Local-map search radius factor (ORB-SLAM's th: 3 for RGB-D)."));
+  v(f("min_pose_inliers", &C::min_pose_inliers, R::at_least(1),
+      "Inliers the motion-model or reference-keyframe pose needs."));
+  v(f("reference_min_matches", &C::reference_min_matches, R::at_least(1),
+      "Descriptor matches against the reference keyframe needed to try its pose (ORB-SLAM: "
+      "15)."));
+  v(f("min_tracked_inliers", &C::min_tracked_inliers, R::at_least(1),
+      "Inliers after the local-map search for the frame to be tracked (ORB-SLAM: 30)."));
+  v(f("max_local_keyframes_tracking", &C::max_local_keyframes_tracking, R::at_least(1),
+      "Largest number of keyframes in the tracking local map (ORB-SLAM: 80)."));
+  v(f("local_map_neighbours", &C::local_map_neighbours, R::at_least(0),
+      "Neighbour keyframes taken from each keyframe of the tracking local map (ORB-SLAM: "
+      "10)."));
+  v(f("prior_check_ratio", &C::prior_check_ratio,
+      R::any("<= 0 switches the prior check off"),
+      "Motion-model inliers below this fraction of the last frame's trigger the prior check: "
+      "the frame is tracked again without the prior (<= 0: off)."));
+  v(f("depth_check_tolerance", &C::depth_check_tolerance, R::above(0.0, "relative depth error"),
+      "Relative depth error beyond which an inlier disagrees with its depth."));
+  v(f("depth_check_max_fraction", &C::depth_check_max_fraction, R::closed(0.0, 1.0),
+      "Largest fraction of depth-disagreeing inliers accepted."));
+  v(f("relocalization_margin", &C::relocalization_margin, R::above(0.0),
+      "In the prior check, relocalisation replaces the best hypothesis along the motion only "
+      "with this many times its score."));
+  // Relocalisation and recovery.
+  v(f("relocalization_keyframes", &C::relocalization_keyframes, R::at_least(0),
+      "Keyframes tried when relocalising (the reference, then the newest)."));
+  v(f("relocalization_ratio", &C::relocalization_ratio, R::left_open(0.0, 1.0),
+      "Ratio test of relocalisation's brute-force matching (ORB-SLAM: 0.75)."));
+  v(f("relocalization_min_matches", &C::relocalization_min_matches,
+      R::at_least(4, "PnP needs 4 points"),
+      "Matches a keyframe needs to be tried by relocalisation (ORB-SLAM: 15)."));
+  v(f("pnp_iterations", &C::pnp_iterations, R::at_least(1),
+      "RANSAC iterations of relocalisation's PnP (ORB-SLAM: 300)."));
+  v(f("pnp_reprojection_error", &C::pnp_reprojection_error, R::above(0.0, "px"),
+      "Inlier reprojection error of relocalisation's PnP (level-0 px)."));
+  v(f("pnp_min_inliers", &C::pnp_min_inliers, R::at_least(4, "PnP needs 4 points"),
+      "Least PnP inliers (ORB-SLAM: 10)."));
+  v(f("relocalization_min_inliers", &C::relocalization_min_inliers, R::at_least(1),
+      "Inliers needed to accept a relocalisation, and in the fps frames after it (ORB-SLAM: "
+      "50)."));
+  v(f("relocalization_max_frames", &C::relocalization_max_frames, R::at_least(0),
+      "Lost frames before a new map is started at the predicted pose."));
+  // Keyframes.
+  v(f("keyframe_ratio", &C::keyframe_ratio, R::left_open(0.0, 1.0),
+      "Tracked points vs the reference keyframe's below which a keyframe is made (ORB-SLAM: "
+      "0.75 with depth)."));
+  v(f("keyframe_ratio_mono", &C::keyframe_ratio_mono, R::left_open(0.0, 1.0),
+      "The same in mono mode (ORB-SLAM: 0.9)."));
+  v(f("keyframe_min_frames", &C::keyframe_min_frames, R::at_least(0),
+      "Least frames between keyframes (with depth)."));
+  v(f("keyframe_min_frames_mono", &C::keyframe_min_frames_mono, R::at_least(0),
+      "Least frames between keyframes (mono)."));
+  v(f("keyframe_urgent_ratio_mono", &C::keyframe_urgent_ratio_mono, R::closed(0.0, 1.0),
+      "Mono: a keyframe regardless of the spacing below this tracked fraction."));
+  v(f("close_tracked_min", &C::close_tracked_min, R::at_least(0),
+      "A keyframe is needed when fewer close points than this are tracked ... (ORB-SLAM: "
+      "100)."));
+  v(f("close_untracked_min", &C::close_untracked_min, R::at_least(0),
+      "... and more close keypoints than this are not (ORB-SLAM: 70)."));
+  v(f("keyframe_min_new_points", &C::keyframe_min_new_points, R::at_least(0),
+      "New points per keyframe from depth: every close one, at least this many (ORB-SLAM: "
+      "100)."));
+  // Objects.
+  v(f("min_detection_score", &C::min_detection_score, R::closed(0.0, 1.0),
+      "motslam mode: detections below this score are dropped before SORT (the paper: 0.9)."));
+  v(sort("iou_threshold", &SortConfig::iou_threshold, R::closed(0.0, 1.0),
+         "Matches with IoU below this are rejected."));
+  v(sort("max_age", &SortConfig::max_age, R::at_least(0),
+         "The paper's delta: a track unseen for more frames than this is erased."));
+  v(sort("min_hits", &SortConfig::min_hits, R::at_least(0),
+         "Matches in a row (after the creating detection) before confirmation."));
+  v(sort("class_aware", &SortConfig::class_aware, yes_no,
+         "A detection only matches tracks of its label."));
+  v(sort("persistent_confirmation", &SortConfig::persistent_confirmation, yes_no,
+         "A confirmed track stays confirmed until erased."));
+  v(f("mask_margin_px", &C::mask_margin_px, R::at_least(0, "px"),
+      "Dilation (px) of masks (or boxes) when labelling keypoints."));
+  v(f("missed_track_frames", &C::missed_track_frames, R::at_least(0),
+      "A confirmed track missed for at most this many frames labels the keypoints in its "
+      "predicted box."));
+  v(f("object_states", &C::object_states, yes_no,
+      "motslam mode: estimate each confirmed track's 3D state (pose, size, velocity, "
+      "foreground points); False: 2D tracks only."));
+  v(f("object_depth_edge_ratio", &C::object_depth_edge_ratio,
+      R::above(0.0, "fraction of the keypoint's depth"),
+      "A foreground keypoint is lifted only when every valid depth of its window is within "
+      "this fraction of its own depth."));
+  v(f("object_depth_edge_radius_px", &C::object_depth_edge_radius_px, R::at_least(0, "px"),
+      "Half size r (px) of that (2r+1)^2 depth window."));
+  v(f("object_box_margin", &C::object_box_margin, R::at_least(0.0, "m"),
+      "Lifted points must lie in the object's 3D box grown by this (m) per side."));
+  v(f("object_search_radius_px", &C::object_search_radius_px, R::above(0.0, "px"),
+      "Projection-search radius of object points (px, times the keypoint's scale)."));
+  v(f("object_min_points_pose", &C::object_min_points_pose,
+      R::at_least(3, "a pose needs 3 points"),
+      "Matched foreground points needed for a point-based object pose."));
+  v(f("object_velocity_smoothing", &C::object_velocity_smoothing, R::left_open(0.0, 1.0),
+      "Exponential smoothing a of the object velocity: v = a measured + (1-a) v."));
+  v(f("object_output_fusion", &C::object_output_fusion, yes_no,
+      "Report a point-posed object's centre fused with the frame's 3D detection by their "
+      "uncertainties (the points' pose otherwise)."));
+  v(f("report_tentative_objects", &C::report_tentative_objects, yes_no,
+      "Also report tentative (not yet confirmed) tracks in out.objects, posed from their "
+      "detection."));
+  v(f("object_detection_depth_sigma", &C::object_detection_depth_sigma,
+      R::above(0.0, "fraction of the range"),
+      "Sd of a 3D detection's centre along the ray, fraction of its range (0.05 monocular, "
+      "about 0.02 LiDAR); a fifth of it across the ray."));
+  v(f("object_standing_fusion_max_speed", &C::object_standing_fusion_max_speed,
+      R::any("m/s; <= 0 switches it off"),
+      "m/s: an object posed from its 3D detection alone whose detected centres move slower "
+      "reports their fusion over time (parked cars); <= 0: off."));
+  v(f("object_ba", &C::object_ba, yes_no,
+      "Object local bundle adjustment on each keyframe (e_bg + e_fg)."));
+  v(f("object_ba_max_keyframes", &C::object_ba_max_keyframes, R::at_least(1),
+      "Newest keyframes per object in the object BA's foreground set F'."));
+  v(f("object_ba_detection_prior", &C::object_ba_detection_prior, yes_no,
+      "Ablation: a prior tying keyframe object poses to their 3D detections."));
+  v(f("object_prior_sigma_translation", &C::object_prior_sigma_translation, R::above(0.0, "m"),
+      "Sigma (m) of the detection prior's translation."));
+  v(f("object_prior_sigma_rotation", &C::object_prior_sigma_rotation, R::above(0.0, "rad"),
+      "Sigma (rad) of the detection prior's rotation."));
+  v(f("object_ba_smoothness_prior", &C::object_ba_smoothness_prior, yes_no,
+      "Ablation: a constant-velocity prior on consecutive keyframe object poses."));
+  v(f("object_smoothness_sigma_translation", &C::object_smoothness_sigma_translation,
+      R::above(0.0, "m"), "Sigma (m) of the smoothness prior's translation."));
+  v(f("object_smoothness_sigma_rotation", &C::object_smoothness_sigma_rotation,
+      R::above(0.0, "rad"), "Sigma (rad) of the smoothness prior's rotation."));
+  v(f("static_object_max_speed", &C::static_object_max_speed,
+      R::any("m/s; <= 0 switches static objects off"),
+      "motslam mode: an object whose world centre moves slower than max(this, "
+      "static_object_speed_ratio * camera speed) (m/s) over the window is static and its "
+      "keypoints return to the camera tracking and the background map (parked cars); <= 0 "
+      "(the default for now) switches this off."));
+  v(f("static_object_speed_ratio", &C::static_object_speed_ratio,
+      R::at_least(0.0, "of the camera's speed"),
+      "Static bound relative to the camera's speed: the depth map's scale error makes a "
+      "static object seem to move by a few per cent of it."));
+  v(f("static_object_window", &C::static_object_window, R::above(0.0, "s"),
+      "Seconds of object positions behind the static test (least-squares slope)."));
+  v(f("static_object_min_samples", &C::static_object_min_samples,
+      R::at_least(2, "a slope needs 2 positions"),
+      "Positions (spanning half the window) needed before an object can be found static."));
+  // Local mapping.
+  v(f("fuse_points", &C::fuse_points, yes_no,
+      "Fuse new keyframes' points with their neighbours' (ORB-SLAM's SearchInNeighbors)."));
+  v(f("virtual_baseline", &C::virtual_baseline, R::any("m; <= 0 leaves depth out of the BA"),
+      "Virtual stereo baseline (m) of the depth residual in local BA; <= 0 leaves depth out."));
+  v(f("covisibility_min_weight", &C::covisibility_min_weight, R::at_least(1),
+      "Covisibility edges need this many shared points (ORB-SLAM: 15)."));
+  v(f("max_local_keyframes_ba", &C::max_local_keyframes_ba, R::at_least(1),
+      "Keyframes optimised in local BA: the new one and its best covisible neighbours."));
+  v(f("max_fixed_keyframes_ba", &C::max_fixed_keyframes_ba,
+      R::any("< 0: twice the free keyframes"),
+      "Fixed keyframes in local BA, those seeing most local points first (< 0: twice the "
+      "free ones)."));
+  v(f("ba_iterations_robust", &C::ba_iterations_robust, R::at_least(0),
+      "Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM: 5)."));
+  v(f("ba_iterations_refine", &C::ba_iterations_refine, R::at_least(0),
+      "Iterations of its second round, without outliers or robust loss (ORB-SLAM: 10)."));
+  v(f("cull_found_ratio", &C::cull_found_ratio, R::closed(0.0, 1.0),
+      "A recent point is culled when found/visible falls below this (ORB-SLAM: 0.25) ..."));
+  v(f("cull_min_observations", &C::cull_min_observations, R::at_least(0),
+      "... or when, two keyframes after its creation, fewer keyframes observe it."));
+  v(f("keyframe_redundancy", &C::keyframe_redundancy, R::left_open(0.0, 1.0),
+      "A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes "
+      "at the same or a finer scale (ORB-SLAM: 0.9)."));
+  v(f("max_keyframes", &C::max_keyframes,
+      R::at_least(0, "0: unlimited, else >= max_local_keyframes_ba"),
+      "Bounded map: most keyframes kept, the oldest outside the local window erased first "
+      "(0: unlimited; else >= max_local_keyframes_ba)."));
+}
 
 }  // namespace motslam

@@ -94,6 +94,7 @@ struct StepResult {
 class System {
   friend class SystemArchive;  // save / load (system_archive.h)
  public:
+  /// Throws std::invalid_argument naming the setting when config.check() fails.
   explicit System(const Config& config);
 
   /// Tracks one frame. Throws std::invalid_argument naming the field for an image, depth or

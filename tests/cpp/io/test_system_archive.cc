@@ -250,9 +250,9 @@ TEST(SystemArchive, ConfigRoundTripsByName) {
   c.object_ba = false;
   c.max_fixed_keyframes_ba = 7;
   ArchiveWriter w;
-  SystemArchive::write_config(w, c);
+  write_config(w, c);
   ArchiveReader r(w.data().data(), w.data().size());
-  const Config d = SystemArchive::read_config(r);
+  const Config d = read_config(r);
   EXPECT_EQ(d.mode, Mode::kMono);
   EXPECT_EQ(d.fps, 12.5);
   EXPECT_EQ(d.sort.max_age, 3);
@@ -264,7 +264,7 @@ TEST(SystemArchive, ConfigRoundTripsByName) {
   EXPECT_EQ(d.orb.n_features, 600);
   // Writing the read config again gives the same bytes.
   ArchiveWriter w2;
-  SystemArchive::write_config(w2, d);
+  write_config(w2, d);
   EXPECT_EQ(w2.data(), w.data());
 }
 

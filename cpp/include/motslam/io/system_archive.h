@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "motslam/io/archive.h"
+#include "motslam/io/config_codec.h"
 #include "motslam/config.h"
 #include "motslam/system.h"
 
@@ -70,10 +71,6 @@ class SystemArchive {
 
   /// The timestamp of the last frame stepped, if any.
   static std::optional<double> last_timestamp(const System& system);
-
-  /// Config to and from the archive (every field by name; absent names keep their defaults).
-  static void write_config(ArchiveWriter& w, const Config& config);
-  static Config read_config(ArchiveReader& r);
 
  private:
   struct Saver;
