@@ -16,6 +16,7 @@
 
 #include "bindings.h"
 #include "motslam/config.h"
+#include "motslam/objects/object_classes.h"
 #include "motslam/system.h"
 #include "motslam/io/system_archive.h"
 #include "numpy_views.h"
@@ -61,39 +62,43 @@ py::array_t<double> matrix4(const SE3& T) {
   return a;
 }
 
+// The binding converts the arrays into a FrameInput and refuses only what it cannot convert
+// (a dtype or number of dimensions); every rule of the step contract, sizes included, is the
+// engine's (check_frame_input), so a frame is checked once.
+
 // Image (H, W) or (H, W, 3) uint8, viewed in place when C-contiguous. `keep` holds the array.
-cv::Mat image_view(py::handle obj, const PinholeCamera& cam, py::array& keep) {
-  const std::string expected = "a uint8 array of shape (" + std::to_string(cam.height()) + ", " +
-                               std::to_string(cam.width()) + ") or (" +
-                               std::to_string(cam.height()) + ", " + std::to_string(cam.width()) +
-                               ", 3)";
+cv::Mat image_view(py::handle obj, py::array& keep) {
+  const char* expected = "a uint8 array of shape (H, W) or (H, W, 3)";
   py::array a = as_array(obj, "image", expected);
   if (!a.dtype().is(py::dtype::of<std::uint8_t>())) {
-    throw py::value_error("image: expected " + expected + ", got dtype " + dtype_of(a));
+    throw py::value_error(std::string("image: expected ") + expected + ", got dtype " +
+                          dtype_of(a));
   }
-  const bool shape_ok = (a.ndim() == 2 || (a.ndim() == 3 && a.shape(2) == 3)) &&
-                        a.shape(0) == cam.height() && a.shape(1) == cam.width();
-  if (!shape_ok) {
-    throw py::value_error("image: expected " + expected + ", got shape " + shape_text(a));
+  if (!(a.ndim() == 2 || (a.ndim() == 3 && a.shape(2) == 3))) {
+    throw py::value_error(std::string("image: expected ") + expected + ", got shape " +
+                          shape_text(a));
   }
   keep = py::array_t<std::uint8_t, py::array::c_style>::ensure(a);
   const int type = a.ndim() == 2 ? CV_8UC1 : CV_8UC3;
-  return cv::Mat(cam.height(), cam.width(), type, const_cast<void*>(keep.data()));
+  return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), type,
+                 const_cast<void*>(keep.data()));
 }
 
-// Depth (H, W) float32 metres, viewed in place when float32 and C-contiguous.
-cv::Mat depth_view(py::handle obj, const PinholeCamera& cam, py::array& keep) {
-  const std::string expected = "a float32 array of shape (" + std::to_string(cam.height()) +
-                               ", " + std::to_string(cam.width()) + ") or None";
+// Depth (H, W) metres, viewed in place when float32 and C-contiguous.
+cv::Mat depth_view(py::handle obj, py::array& keep) {
+  const char* expected = "None or a float array of shape (H, W)";
   py::array a = as_array(obj, "depth", expected);
   if (a.dtype().kind() != 'f') {
-    throw py::value_error("depth: expected " + expected + ", got dtype " + dtype_of(a));
+    throw py::value_error(std::string("depth: expected ") + expected + ", got dtype " +
+                          dtype_of(a));
   }
-  if (a.ndim() != 2 || a.shape(0) != cam.height() || a.shape(1) != cam.width()) {
-    throw py::value_error("depth: expected " + expected + ", got shape " + shape_text(a));
+  if (a.ndim() != 2) {
+    throw py::value_error(std::string("depth: expected ") + expected + ", got shape " +
+                          shape_text(a));
   }
   keep = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
-  return cv::Mat(cam.height(), cam.width(), CV_32FC1, const_cast<void*>(keep.data()));
+  return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_32FC1,
+                 const_cast<void*>(keep.data()));
 }
 
 template <int Cols>
@@ -117,59 +122,66 @@ Eigen::VectorXd vector_or_empty(py::handle obj, const char* name) {
 }
 
 // Masks: (N, H, W) bool or an (H, W) integer instance map (k + 1 = detection k).
-cv::Mat instance_map(py::handle obj, const PinholeCamera& cam, int n) {
+cv::Mat instance_map(py::handle obj, int n) {
   if (obj.is_none()) return cv::Mat();
-  const std::string hw = std::to_string(cam.height()) + ", " + std::to_string(cam.width());
-  const std::string expected = "a bool array (N, " + hw + ") or an int array (" + hw + ")";
-  py::array a = as_array(obj, "masks", expected);
+  const std::string expected =
+      "a bool array (N, H, W) with N = " + std::to_string(n) + " or an integer array (H, W)";
+  py::array a = as_array(obj, "detections.masks", expected);
   if (a.size() == 0) return cv::Mat();
-  cv::Mat out(cam.height(), cam.width(), CV_32SC1, cv::Scalar(0));
-  if (a.ndim() == 3 && a.dtype().kind() == 'b' && a.shape(0) == n && a.shape(1) == cam.height() &&
-      a.shape(2) == cam.width()) {
+  if (a.ndim() == 3 && a.dtype().kind() == 'b' && a.shape(0) == n) {
+    const int h = static_cast<int>(a.shape(1)), w = static_cast<int>(a.shape(2));
+    cv::Mat out(h, w, CV_32SC1, cv::Scalar(0));
     // The converted array must outlive its view (a temporary would be freed at the ';').
     const auto mask_array = py::array_t<bool, py::array::c_style>::ensure(a);
     auto m = mask_array.unchecked<3>();
     // The earlier (higher-score) detection keeps an overlapped pixel.
     for (int k = n - 1; k >= 0; --k)
-      for (int v = 0; v < cam.height(); ++v)
-        for (int u = 0; u < cam.width(); ++u)
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u)
           if (m(k, v, u)) out.at<std::int32_t>(v, u) = k + 1;
     return out;
   }
-  if (a.ndim() == 2 && (a.dtype().kind() == 'i' || a.dtype().kind() == 'u') &&
-      a.shape(0) == cam.height() && a.shape(1) == cam.width()) {
+  if (a.ndim() == 2 && (a.dtype().kind() == 'i' || a.dtype().kind() == 'u')) {
+    const int h = static_cast<int>(a.shape(0)), w = static_cast<int>(a.shape(1));
+    cv::Mat out(h, w, CV_32SC1);
     const auto ids =
-        py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(a);
+        py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
     auto m = ids.unchecked<2>();
-    for (int v = 0; v < cam.height(); ++v)
-      for (int u = 0; u < cam.width(); ++u) out.at<std::int32_t>(v, u) = m(v, u);
+    // Values beyond int32 become -1, which the engine refuses as it refuses any value < 0.
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const std::int64_t x = m(v, u);
+        out.at<std::int32_t>(v, u) =
+            x > std::numeric_limits<std::int32_t>::max() ? -1 : static_cast<std::int32_t>(x);
+      }
     return out;
   }
-  throw py::value_error("masks: expected " + expected + " (N = number of boxes), got dtype " +
+  throw py::value_error("detections.masks: expected " + expected + ", got dtype " +
                         dtype_of(a) + " and shape " + shape_text(a));
 }
 
-PyStepResult step(System& sys, py::handle image, py::handle depth, double timestamp,
-                  py::handle boxes, py::handle scores, py::handle labels, py::handle masks,
-                  py::handle boxes3d) {
-  const PinholeCamera& cam = sys.config().camera;
+// The step's arguments as a FrameInput; `keep` holds the arrays its images view.
+FrameInput frame_input(py::handle image, py::handle depth, double timestamp, py::handle boxes,
+                       py::handle scores, py::handle labels, py::handle masks,
+                       py::handle boxes3d, std::vector<py::array>& keep) {
   FrameInput in;
-  py::array keep_image, keep_depth;
-  in.image = image_view(image, cam, keep_image);
-  if (!depth.is_none()) in.depth = depth_view(depth, cam, keep_depth);
+  keep.resize(2);
+  in.image = image_view(image, keep[0]);
+  if (!depth.is_none()) in.depth = depth_view(depth, keep[1]);
   in.timestamp = timestamp;
   Detections& d = in.detections;
-  d.boxes = rows_or_empty<4>(boxes, "boxes", "(N, 4)");
+  d.boxes = rows_or_empty<4>(boxes, "detections.boxes", "(N, 4)");
   const int n = static_cast<int>(d.boxes.rows());
-  d.scores = scores.is_none() ? Eigen::VectorXd::Ones(n) : vector_or_empty(scores, "scores");
+  d.scores = scores.is_none() ? Eigen::VectorXd::Ones(n)
+                              : vector_or_empty(scores, "detections.scores");
   if (labels.is_none()) {
-    d.labels = Eigen::VectorXi::Zero(n);
+    d.labels = Eigen::VectorXi::Ones(n);
   } else {
-    const Eigen::VectorXd l = vector_or_empty(labels, "labels");
+    const Eigen::VectorXd l = vector_or_empty(labels, "detections.labels");
     // Class ids are small integers; anything else (NaN, 1.7, 1e20) is refused, not truncated.
     for (Eigen::Index i = 0; i < l.size(); ++i) {
       if (!std::isfinite(l(i)) || l(i) != std::round(l(i)) || std::abs(l(i)) > 1e6) {
-        throw py::value_error("labels: expected integer class ids, got " +
+        throw py::value_error("detections.labels: expected integer class ids, got " +
                               std::to_string(l(i)) + " at index " + std::to_string(i));
       }
     }
@@ -178,15 +190,22 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   if (boxes3d.is_none()) {
     d.boxes3d.setConstant(n, 7, std::numeric_limits<double>::quiet_NaN());
   } else {
-    d.boxes3d = rows_or_empty<7>(boxes3d, "boxes3d", "(N, 7)");
+    d.boxes3d = rows_or_empty<7>(boxes3d, "detections.boxes3d", "(N, 7)");
   }
-  d.instance_map = instance_map(masks, cam, n);
-  sys.validate(in);  // raises ValueError before any state changes
+  d.instance_map = instance_map(masks, n);
+  return in;
+}
 
+PyStepResult step(System& sys, py::handle image, py::handle depth, double timestamp,
+                  py::handle boxes, py::handle scores, py::handle labels, py::handle masks,
+                  py::handle boxes3d) {
+  std::vector<py::array> keep;
+  const FrameInput in =
+      frame_input(image, depth, timestamp, boxes, scores, labels, masks, boxes3d, keep);
   StepResult r;
   {
     py::gil_scoped_release release;
-    r = sys.step(in);
+    r = sys.step(in);  // checks the frame first; a rejected one leaves the system unchanged
   }
   PyStepResult out;
   out.frame_id = r.frame_id;
@@ -199,6 +218,14 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   out.num_static_object_keypoints = r.num_static_object_keypoints;
   out.num_object_points = r.num_object_points;
   return out;
+}
+
+void check_frame(const PinholeCamera& camera, py::handle image, py::handle depth,
+                 double timestamp, py::handle boxes, py::handle scores, py::handle labels,
+                 py::handle masks, py::handle boxes3d) {
+  std::vector<py::array> keep;
+  check_frame_input(
+      frame_input(image, depth, timestamp, boxes, scores, labels, masks, boxes3d, keep), camera);
 }
 
 py::tuple trajectory(const System& sys) {
@@ -330,6 +357,18 @@ check() raises ValueError naming the first setting out of its range.)doc");
           f.doc);
     }
   });
+  m.def("check_frame", &check_frame, py::arg("camera"), py::arg("image"),
+        py::arg("depth") = py::none(), py::arg("timestamp") = 0.0, py::arg("boxes") = py::none(),
+        py::arg("scores") = py::none(), py::arg("labels") = py::none(),
+        py::arg("masks") = py::none(), py::arg("boxes3d") = py::none(), R"doc(
+The checks System.step runs on a frame (its arguments, for a system of this camera), without a
+system: ValueError "<field>: expected <form>, got <what>" for the first field that breaks the
+step contract. The increasing-timestamp rule needs a system and is not checked here.)doc");
+  m.def("object_classes", []() {
+    py::dict d;
+    for (const ObjectClass& c : kObjectClasses) d[py::int_(c.id)] = c.name;
+    return d;
+  }, "{class id: KITTI type name} of the classes a detection may carry (0 is the background).");
   m.def("config_fields", &config_fields_table, R"doc(
 The field table of Config, one dict per scalar setting in settings-file order: key (as in
 settings files, 'orb.n_features'), attribute (the path from a Python Config, 'n_features' or
@@ -419,10 +458,11 @@ runs inside the step that made it.)doc")
            py::arg("masks") = py::none(), py::arg("boxes3d") = py::none(),
            R"doc(
 Tracks one frame. image: (H, W) or (H, W, 3) uint8; depth: (H, W) float32 metres (0, NaN,
-inf = none) or None; detections: boxes (N, 4) x1y1x2y2, scores (N,), labels (N,), masks
-(N, H, W) bool or an (H, W) int map (k + 1 = detection k), boxes3d (N, 7) with NaN rows.
-Arrays are viewed without copies when C-contiguous of the right dtype; the GIL is released
-while the engine runs. Raises ValueError naming the field for bad input (state unchanged).)doc")
+inf = none) or None; detections: boxes (N, 4) x1y1x2y2, scores (N,) (default 1), labels (N,)
+class ids (default 1, Car), masks (N, H, W) bool or an (H, W) int map (k + 1 = detection k),
+boxes3d (N, 7) with NaN rows. Arrays are viewed without copies when C-contiguous of the right
+dtype; the GIL is released while the engine runs. Raises ValueError naming the field for bad
+input, or a timestamp not greater than the last frame's (state unchanged).)doc")
       .def("trajectory", &trajectory,
            "(timestamps (N,), T_wc (N, 4, 4)) of every frame so far, refined by the local BA.")
       .def("map_points", &map_points, "(M, 3) world positions of the map points.")
@@ -476,7 +516,7 @@ while the engine runs. Raises ValueError naming the field for bad input (state u
           "(FileNotFoundError, ...) when it cannot be read.")
       .def(
           "last_timestamp",
-          [](const System& s) { return SystemArchive::last_timestamp(s); },
+          [](const System& s) { return s.last_timestamp(); },
           "Timestamp of the last frame stepped, or None before the first.")
       .def_property_readonly("config", &System::config)
       .def_property_readonly("num_map_points", [](const System& s) { return s.map().num_points(); })

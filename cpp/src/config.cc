@@ -25,11 +25,7 @@ Mode mode_from_name(const std::string& name) {
   throw std::invalid_argument("mode: expected 'motslam', 'rgbd' or 'mono', got '" + name + "'");
 }
 
-namespace {
-
-// The shortest text that reads back as v, written as Python's repr writes a float (1.0, 0.25,
-// 1e-05, inf, nan), so that messages read the same from C++ and Python.
-std::string real_text(double v) {
+std::string number_text(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   const double a = std::abs(v);
@@ -43,6 +39,8 @@ std::string real_text(double v) {
   return s;
 }
 
+namespace {
+
 // Bounds read as written in the table: 0, 1, 0.5.
 std::string bound_text(double b, bool is_integer) {
   if (is_integer) return std::to_string(static_cast<long long>(b));
@@ -54,7 +52,7 @@ std::string bound_text(double b, bool is_integer) {
 template <typename T>
 std::string value_text(T v) {
   if constexpr (std::is_same_v<T, double>) {
-    return real_text(v);
+    return number_text(v);
   } else {
     return std::to_string(v);
   }
@@ -101,7 +99,7 @@ void Config::check() const {
   }
   if (!(min_depth < max_depth)) {
     throw std::invalid_argument("Config.max_depth: expected a number > min_depth (" +
-                                real_text(min_depth) + "), got " + real_text(max_depth));
+                                number_text(min_depth) + "), got " + number_text(max_depth));
   }
   if (max_keyframes != 0 && max_keyframes < max_local_keyframes_ba) {
     throw std::invalid_argument(

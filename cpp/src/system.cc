@@ -1,5 +1,7 @@
 #include "motslam/system.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <set>
@@ -7,6 +9,7 @@
 #include <string>
 
 #include "motslam/geometry/box3d.h"
+#include "motslam/objects/object_classes.h"
 #include "motslam/objects/keypoint_labels.h"
 
 namespace motslam {
@@ -61,53 +64,175 @@ std::string pose_source_name(ObjectPoseSource source) {
   return "none";
 }
 
-void System::validate(const FrameInput& input) const {
-  const int w = config_.camera.width(), h = config_.camera.height();
-  const std::string size = "(" + std::to_string(h) + ", " + std::to_string(w);
-  if (input.image.empty() || (input.image.type() != CV_8UC1 && input.image.type() != CV_8UC3) ||
-      input.image.cols != w || input.image.rows != h) {
-    throw std::invalid_argument("image: expected uint8 of shape " + size + ") or " + size +
-                                ", 3) (the camera's size)");
+namespace {
+
+[[noreturn]] void reject(const std::string& field, const std::string& message) {
+  throw std::invalid_argument(field + ": expected " + message);
+}
+
+template <typename Row>
+std::string row_text(const Row& row) {
+  std::string s = "[";
+  for (Eigen::Index j = 0; j < row.size(); ++j) {
+    if (j > 0) s += ", ";
+    s += number_text(row(j));
   }
-  if (!input.depth.empty() &&
-      (input.depth.type() != CV_32FC1 || input.depth.cols != w || input.depth.rows != h)) {
-    throw std::invalid_argument("depth: expected float32 of shape " + size + ") or none");
-  }
-  const Detections& d = input.detections;
+  return s + "]";
+}
+
+std::string shape_text(const cv::Mat& m) {
+  std::string s = "(" + std::to_string(m.rows) + ", " + std::to_string(m.cols);
+  if (m.channels() > 1) s += ", " + std::to_string(m.channels());
+  return s + ")";
+}
+
+// Pixel index ranges [u0, u1) x [v0, v1) of box k grown by the mask margin, clipped to w x h.
+std::array<int, 4> grown_box(const Eigen::Vector4d& b, int w, int h) {
+  const double mx = std::max(kMaskBoxMargin * (b(2) - b(0)), kMaskBoxMinMarginPx);
+  const double my = std::max(kMaskBoxMargin * (b(3) - b(1)), kMaskBoxMinMarginPx);
+  auto clip = [](double x, int hi) { return static_cast<int>(std::clamp(x, 0.0, double(hi))); };
+  return {clip(std::floor(b(0) - mx), w), clip(std::ceil(b(2) + mx) + 1, w),
+          clip(std::floor(b(1) - my), h), clip(std::ceil(b(3) + my) + 1, h)};
+}
+
+void check_masks(const Detections& d, int w, int h) {
+  const cv::Mat& map = d.instance_map;
   const int n = d.size();
-  if (d.scores.size() != n || d.labels.size() != n || d.boxes3d.rows() != n) {
-    throw std::invalid_argument(
-        "detections: boxes (N, 4), scores (N,), labels (N,) and boxes3d (N, 7) must agree on N");
+  const std::string hw = std::to_string(h) + ", " + std::to_string(w);
+  if (map.type() != CV_32SC1 || map.cols != w || map.rows != h) {
+    reject("detections.masks", "an instance map of shape (" + hw + ") (the image's), got " +
+                                   shape_text(map));
   }
-  if (!d.boxes.allFinite() || !d.scores.allFinite()) {
-    throw std::invalid_argument("detections.boxes: expected finite values");
+  double lo = 0.0, hi = 0.0;
+  cv::minMaxLoc(map, &lo, &hi);
+  if (lo < 0.0 || hi > n) {
+    reject("detections.masks", "values 0..N = 0.." + std::to_string(n) +
+                                   " (k + 1 marks detection k), got values " +
+                                   std::to_string(static_cast<long>(lo)) + ".." +
+                                   std::to_string(static_cast<long>(hi)));
   }
-  for (int i = 0; i < n; ++i) {
-    const bool all_nan = d.boxes3d.row(i).array().isNaN().all();
-    if (!all_nan && !d.boxes3d.row(i).allFinite()) {
-      throw std::invalid_argument("detections.boxes3d: row " + std::to_string(i) +
-                                  " must be finite or all NaN");
+  // One pass: every mask's pixel count, and how many of them lie in its grown box.
+  std::vector<std::array<int, 4>> boxes(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) boxes[k] = grown_box(d.boxes.row(k).transpose(), w, h);
+  std::vector<long> total(static_cast<size_t>(n) + 1, 0), inside(static_cast<size_t>(n) + 1, 0);
+  for (int v = 0; v < h; ++v) {
+    const std::int32_t* row = map.ptr<std::int32_t>(v);
+    for (int u = 0; u < w; ++u) {
+      const std::int32_t x = row[u];
+      if (x == 0) continue;
+      ++total[x];
+      const auto& g = boxes[static_cast<size_t>(x) - 1];
+      if (u >= g[0] && u < g[1] && v >= g[2] && v < g[3]) ++inside[x];
     }
   }
-  if (!d.instance_map.empty() &&
-      (d.instance_map.type() != CV_32SC1 || d.instance_map.cols != w || d.instance_map.rows != h)) {
-    throw std::invalid_argument("detections.masks: expected an instance map of shape " + size +
-                                ")");
-  }
-  if (!d.instance_map.empty()) {
-    double lo = 0.0, hi = 0.0;
-    cv::minMaxLoc(d.instance_map, &lo, &hi);
-    if (lo < 0.0 || hi > n) {
-      throw std::invalid_argument(
-          "detections.masks: instance map values must be 0 (none) or k + 1 for detection k "
-          "(0 .. " + std::to_string(n) + ")");
+  for (int k = 0; k < n; ++k) {
+    const long t = total[k + 1], in = inside[k + 1];
+    if (t > 0 && (in == 0 || t - in > kMaskMaxOutside * t)) {
+      reject("detections.masks",
+             "mask " + std::to_string(k) + " to lie in its box detections.boxes[" +
+                 std::to_string(k) + "] (grown by " +
+                 std::to_string(static_cast<int>(kMaskBoxMargin * 100)) + "%, at least " +
+                 std::to_string(static_cast<int>(kMaskBoxMinMarginPx)) + " px), got " +
+                 std::to_string(t - in) + " of its " + std::to_string(t) + " pixels outside");
     }
   }
 }
 
-StepResult System::step(const FrameInput& input) {
-  validate(input);
+}  // namespace
+
+void check_frame_input(const FrameInput& input, const PinholeCamera& camera) {
+  const int w = camera.width(), h = camera.height();
+  const std::string hw = std::to_string(h) + ", " + std::to_string(w);
+  const cv::Mat& image = input.image;
+  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_8UC3) ||
+      image.cols != w || image.rows != h) {
+    reject("image", "a uint8 array of shape (" + hw + ") or (" + hw +
+                        ", 3) (the camera's size), got " +
+                        (image.depth() == CV_8U ? "shape " + shape_text(image)
+                                                : std::string("another type")));
+  }
+  if (!input.depth.empty() &&
+      (input.depth.type() != CV_32FC1 || input.depth.cols != w || input.depth.rows != h)) {
+    reject("depth", "None or a float array of shape (" + hw + ") (the image's), got shape " +
+                        shape_text(input.depth));
+  }
+  if (!std::isfinite(input.timestamp)) {
+    reject("timestamp", "a finite number of seconds, got " + number_text(input.timestamp));
+  }
+  const Detections& d = input.detections;
+  const int n = d.size();
+  auto rows = [&](const char* field, Eigen::Index rows, const char* shape) {
+    if (rows != n) {
+      reject(field, std::string("shape ") + shape + " with N = " + std::to_string(n) +
+                        " (one per box), got " + std::to_string(rows) + " rows");
+    }
+  };
+  rows("detections.scores", d.scores.size(), "(N,)");
+  rows("detections.labels", d.labels.size(), "(N,)");
+  rows("detections.boxes3d", d.boxes3d.rows(), "(N, 7)");
+  for (int k = 0; k < n; ++k) {
+    const auto b = d.boxes.row(k);
+    if (!b.allFinite()) {
+      reject("detections.boxes", "finite x1 y1 x2 y2, got row " + std::to_string(k) + " = " +
+                                     row_text(b));
+    }
+    if (!(b(0) < b(2) && b(1) < b(3))) {
+      reject("detections.boxes", "x1 < x2 and y1 < y2 (x1 y1 x2 y2 pixels), got row " +
+                                     std::to_string(k) + " = " + row_text(b));
+    }
+    if (!(b(2) >= 0.0 && b(0) <= w && b(3) >= 0.0 && b(1) <= h)) {
+      reject("detections.boxes", "boxes that meet the image [0, " + std::to_string(w) +
+                                     "] x [0, " + std::to_string(h) + "], got row " +
+                                     std::to_string(k) + " = " + row_text(b));
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    if (!(d.scores(k) >= 0.0 && d.scores(k) <= 1.0)) {
+      reject("detections.scores", "a real array in [0, 1], got " + number_text(d.scores(k)) +
+                                      " at index " + std::to_string(k));
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    if (!is_object_class(d.labels(k))) {
+      reject("detections.labels", "integer class ids (" + object_class_list() + "), got " +
+                                      std::to_string(d.labels(k)) + " at index " +
+                                      std::to_string(k));
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    const auto b = d.boxes3d.row(k);
+    if (b.array().isNaN().all()) continue;
+    if (!b.allFinite()) {
+      reject("detections.boxes3d",
+             "each row [x, y, z, h, w, l, ry] all finite or all NaN (no 3D box), got row " +
+                 std::to_string(k) + " = " + row_text(b));
+    }
+    if (!(b(3) > 0.0 && b(4) > 0.0 && b(5) > 0.0)) {
+      reject("detections.boxes3d", "positive dimensions h, w, l (columns 3..5), got row " +
+                                       std::to_string(k) + " = " + row_text(b));
+    }
+  }
+  if (!d.instance_map.empty()) check_masks(d, w, h);
+}
+
+void System::validate(const FrameInput& input) const {
+  check_frame_input(input, config_.camera);
+  if (!records_.empty() && !(input.timestamp > records_.back().timestamp)) {
+    reject("timestamp", "a value greater than the previous frame's " +
+                            number_text(records_.back().timestamp) + ", got " +
+                            number_text(input.timestamp));
+  }
+}
+
+std::optional<double> System::last_timestamp() const {
   const std::lock_guard<std::mutex> lock(mutex_);
+  if (records_.empty()) return std::nullopt;
+  return records_.back().timestamp;
+}
+
+StepResult System::step(const FrameInput& input) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  validate(input);
   const cv::Mat depth = config_.mode == Mode::kMono ? cv::Mat() : input.depth;
   Frame frame(next_frame_id_, input.timestamp, input.image, depth, extractor_, config_.camera,
               config_.min_depth, config_.max_depth);
@@ -233,12 +358,9 @@ void System::update_static_objects(const Frame& frame,
 
 void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
                            std::vector<ObjectMeasurement>& measurements) {
-  std::vector<int> kept;
+  std::vector<int> kept;  // boxes are valid (check_frame_input)
   for (int k = 0; k < d.size(); ++k) {
-    const auto b = d.boxes.row(k);
-    if (d.scores(k) >= config_.min_detection_score && b(2) > b(0) && b(3) > b(1)) {
-      kept.push_back(k);
-    }
+    if (d.scores(k) >= config_.min_detection_score) kept.push_back(k);
   }
   const int n = static_cast<int>(kept.size());
   SortTracker::Boxes boxes(n, 4);

@@ -27,6 +27,7 @@ __all__: list[str] = [
     "TrackedObject",
     "box3d_corners",
     "box3d_to_pose",
+    "check_frame",
     "config_fields",
     "detection_track_ids",
     "get_num_threads",
@@ -35,6 +36,7 @@ __all__: list[str] = [
     "label_keypoints_in_boxes",
     "linear_assignment",
     "match_descriptors",
+    "object_classes",
     "octave_inv_sigma2",
     "optimize_pose",
     "pose_to_box3d",
@@ -1342,10 +1344,11 @@ class System:
     ) -> StepResult:
         """
         Tracks one frame. image: (H, W) or (H, W, 3) uint8; depth: (H, W) float32 metres (0, NaN,
-        inf = none) or None; detections: boxes (N, 4) x1y1x2y2, scores (N,), labels (N,), masks
-        (N, H, W) bool or an (H, W) int map (k + 1 = detection k), boxes3d (N, 7) with NaN rows.
-        Arrays are viewed without copies when C-contiguous of the right dtype; the GIL is released
-        while the engine runs. Raises ValueError naming the field for bad input (state unchanged).
+        inf = none) or None; detections: boxes (N, 4) x1y1x2y2, scores (N,) (default 1), labels (N,)
+        class ids (default 1, Car), masks (N, H, W) bool or an (H, W) int map (k + 1 = detection k),
+        boxes3d (N, 7) with NaN rows. Arrays are viewed without copies when C-contiguous of the right
+        dtype; the GIL is released while the engine runs. Raises ValueError naming the field for bad
+        input, or a timestamp not greater than the last frame's (state unchanged).
         """
     def trajectory(self) -> tuple:
         """
@@ -1366,6 +1369,23 @@ def box3d_corners(boxes: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
 def box3d_to_pose(boxes: typing.Any) -> tuple:
     """
     (T_co (N, 4, 4), dims (N, 3) [h, w, l]) of KITTI boxes (N, 7): the object frame has its origin at the geometric centre, location + (0, -h/2, 0), and axes R_y(ry). Non-finite rows give NaN rows.
+    """
+
+def check_frame(
+    camera: PinholeCamera,
+    image: typing.Any,
+    depth: typing.Any = None,
+    timestamp: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    boxes: typing.Any = None,
+    scores: typing.Any = None,
+    labels: typing.Any = None,
+    masks: typing.Any = None,
+    boxes3d: typing.Any = None,
+) -> None:
+    """
+    The checks System.step runs on a frame (its arguments, for a system of this camera), without a
+    system: ValueError "<field>: expected <form>, got <what>" for the first field that breaks the
+    step contract. The increasing-timestamp rule needs a system and is not checked here.
     """
 
 def config_fields() -> list:
@@ -1437,6 +1457,11 @@ def match_descriptors(
 ) -> numpy.typing.NDArray[numpy.int32]:
     """
     Brute-force matching of descriptors1 (N1, 32) against descriptors2 (N2, 32): nearest neighbour with distance <= max_distance and best < ratio * second best, each row of descriptors2 used once; with angles1/angles2 (degrees) also ORB-SLAM's rotation-consistency check (30 bins). Returns (K, 3) int32 rows [index1, index2, distance].
+    """
+
+def object_classes() -> dict:
+    """
+    {class id: KITTI type name} of the classes a detection may carry (0 is the background).
     """
 
 def octave_inv_sigma2(

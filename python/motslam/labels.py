@@ -7,8 +7,11 @@ so a KITTI-MOTS instance PNG (class * 1000 + instance) decodes with the same tab
 
 from __future__ import annotations
 
-#: Class id -> KITTI type name. 0 is the background.
-CLASS_NAMES: dict[int, str] = {1: "Car", 2: "Pedestrian", 3: "Cyclist", 4: "Van", 5: "Truck"}
+from motslam import _core
+
+#: Class id -> KITTI type name (the engine's table, ``objects/object_classes.h``). 0 is the
+#: background.
+CLASS_NAMES: dict[int, str] = dict(_core.object_classes())
 #: KITTI type name -> class id.
 CLASS_IDS: dict[str, int] = {name: cid for cid, name in CLASS_NAMES.items()}
 #: KITTI-MOTS value of pixels to ignore.

@@ -13,8 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam import _core
-from motslam.frame import Detections, FrameInput
-from motslam.validation import validate_frame
+from motslam.frame import Detections, FrameInput, seconds
 
 Config = _core.Config
 StepResult = _core.StepResult
@@ -27,8 +26,9 @@ class System:
         config: the settings; ``Config(camera=PinholeCamera(fx, fy, cx, cy, w, h))`` at least.
 
     ``step`` raises ``ValueError`` naming the field of a bad frame and leaves the system as it
-    was; tracking loss is reported in ``StepResult.tracking_state``, not raised. Timestamps
-    must increase strictly from one accepted frame to the next.
+    was (the engine checks every frame once, :mod:`motslam.validation` lists the rules);
+    tracking loss is reported in ``StepResult.tracking_state``, not raised. Timestamps must
+    increase strictly from one accepted frame to the next.
 
     :meth:`save` writes the whole state to a file and :meth:`load` makes a system from one
     that continues exactly as the saved system would have.
@@ -38,7 +38,6 @@ class System:
         if not isinstance(config, _core.Config):
             raise ValueError(f"config: expected a motslam.Config, got {type(config).__name__}")
         self._engine = _core.System(config)  # checks the settings (Config.check)
-        self._last_timestamp: float | None = None
 
     @property
     def config(self) -> _core.Config:
@@ -51,26 +50,19 @@ class System:
         Raises ``ValueError`` for a bad field, and for a timestamp not greater than the
         previous accepted frame's; a rejected frame leaves the system unchanged.
         """
-        validate_frame(frame, self._engine.config.camera)
-        timestamp = float(frame.timestamp)  # validate_frame: a finite real number
-        if self._last_timestamp is not None and not timestamp > self._last_timestamp:
-            raise ValueError(
-                "timestamp: expected a value greater than the previous frame's "
-                f"{self._last_timestamp!r}, got {timestamp!r}"
-            )
-        det: Detections = frame.detections
-        masks = det.masks if det.masks.size else None
+        det = frame.detections
+        if not isinstance(det, Detections):
+            raise ValueError(f"detections: expected a motslam.Detections, got {type(det).__name__}")
         out = self._engine.step(
             frame.image,
             depth=frame.depth,
-            timestamp=timestamp,
+            timestamp=seconds(frame.timestamp),
             boxes=det.boxes,
             scores=det.scores,
             labels=det.labels,
-            masks=masks,
+            masks=det.masks,
             boxes3d=det.boxes3d,
         )
-        self._last_timestamp = timestamp
         return out
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -96,7 +88,6 @@ class System:
         engine = _core.System.load(os.fspath(path))
         system = cls.__new__(cls)
         system._engine = engine
-        system._last_timestamp = engine.last_timestamp()
         return system
 
     def trajectory(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:

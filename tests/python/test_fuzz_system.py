@@ -211,8 +211,11 @@ def test_core_system_step(
         _assert_clean(result)
         _count_state(result)
         outcome("_core.System.trajectory", system.trajectory)
-    # Whatever happened, the system goes on with a valid frame.
-    _assert_clean(system.step(last_image, depth=last_depth, timestamp=99.0))
+    # Whatever happened, the system goes on with a valid frame (after the last accepted one).
+    last = system.last_timestamp()
+    t_next = 99.0 if last is None or last < 99.0 else float(np.nextafter(last, np.inf))
+    if np.isfinite(t_next):
+        _assert_clean(system.step(last_image, depth=last_depth, timestamp=t_next))
 
 
 @FUZZ

@@ -154,7 +154,7 @@ def test_bad_inputs_raise_value_error_naming_the_field(
     out = system.step(
         image,
         depth=gt_depths[0],
-        boxes=np.zeros((1, 4)),
+        boxes=np.array([[0.0, 0.0, 1.0, 1.0]]),
         masks=np.zeros((1,) + image.shape[:2], bool),
     )
     assert out.frame_id == 0 and out.tracking_state == "ok"

@@ -262,8 +262,11 @@ def test_save_from_another_thread_between_and_during_steps(
     assert not list(tmp_path.glob("*.tmp-*"))
 
 
+_RANGES = {f["key"].split(".")[-1]: f for f in _core.config_fields() if f["type"] != "bool"}
+
+
 def _changed(value: Any, name: str) -> Any:
-    """Another valid value for a setting (every leaf of config_to_dict)."""
+    """Another valid value for a setting (every leaf of config_to_dict), inside its range."""
     if isinstance(value, dict):
         return {k: _changed(v, k) for k, v in value.items()}
     if isinstance(value, bool):
@@ -272,10 +275,16 @@ def _changed(value: Any, name: str) -> Any:
         return "rgbd"
     if name == "max_keyframes":
         return 40
-    if isinstance(value, int):
+    if name in ("ini_fast", "min_fast"):  # min_fast <= ini_fast
         return value + 1
+    if isinstance(value, int):
+        return value + 1 if value + 1 <= _RANGES.get(name, {"hi": np.inf})["hi"] else value - 1
     if isinstance(value, float):
-        return value * 1.5 + 0.25 if name != "iou_threshold" else 0.55
+        field = _RANGES.get(name)
+        hi = np.inf if field is None else field["hi"]
+        if np.isfinite(hi):  # halfway to the upper bound, or to the lower one at it
+            return (value + hi) / 2 if value < hi else (value + field["lo"]) / 2  # type: ignore[index]
+        return value * 1.5 + 0.25
     raise AssertionError(f"{name}: unexpected setting type {type(value)}")
 
 

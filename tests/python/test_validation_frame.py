@@ -1,4 +1,6 @@
-"""Validation of FrameInput and Detections: one test per rule, each bad field named."""
+"""Validation of FrameInput and Detections: one test per rule, each bad field named. Types and
+shapes are checked when a frame is made (Python), the rules on values by the engine
+(motslam.validation.validate_frame runs its checks)."""
 
 from __future__ import annotations
 
@@ -9,9 +11,10 @@ import numpy as np
 import pytest
 import torch
 
+import motslam
 from motslam import _core
 from motslam.frame import Detections, FrameInput
-from motslam.validation import validate_detections, validate_frame
+from motslam.validation import validate_frame
 
 H, W = 12, 16
 CAMERA = _core.PinholeCamera(20.0, 20.0, 8.0, 6.0, W, H)
@@ -117,51 +120,50 @@ def test_torch_tensors_become_numpy_views() -> None:
         FrameInput(image=torch.zeros((H, W), dtype=torch.float32, requires_grad=True))  # type: ignore[arg-type]
 
 
-# (field named at the start of the message, changes to the detections) -> ValueError.
-BAD_DETECTIONS: list[tuple[str, dict[str, Any]]] = [
+# (field named at the start of the message, changes to the detections) -> ValueError when the
+# Detections are made: wrong types and shapes.
+BAD_DETECTION_SHAPES: list[tuple[str, dict[str, Any]]] = [
     ("detections.boxes", {"boxes": np.zeros((2, 5))}),
     ("detections.boxes", {"boxes": np.zeros(4)}),
-    ("detections.boxes", {"boxes": np.array([[1.0, 2.0, 5.0, np.nan], [9.0, 6.0, 14.0, 10.0]])}),
-    ("detections.boxes", {"boxes": np.array([[1.0, 2.0, 5.0, 6.0], [9.0, 6.0, np.inf, 10.0]])}),
-    ("detections.boxes", {"boxes": np.array([[5.0, 2.0, 1.0, 6.0], [9.0, 6.0, 14.0, 10.0]])}),
-    ("detections.boxes", {"boxes": np.array([[1.0, 6.0, 5.0, 6.0], [9.0, 6.0, 14.0, 10.0]])}),
     ("detections.boxes", {"boxes": np.ones((2, 4), dtype=bool)}),
     ("detections.boxes", {"boxes": np.array([["a", "b", "c", "d"]] * 2)}),
     ("detections.boxes", {"boxes": None}),
     ("detections.scores", {"scores": np.array([0.9])}),
-    ("detections.scores", {"scores": np.array([0.9, 1.5])}),
-    ("detections.scores", {"scores": np.array([-0.1, 0.5])}),
-    ("detections.scores", {"scores": np.array([np.nan, 0.5])}),
     ("detections.scores", {"scores": np.array([[0.9, 0.4]])}),
     ("detections.labels", {"labels": np.array([1.0, 2.0])}),
-    ("detections.labels", {"labels": np.array([0, 2])}),
-    ("detections.labels", {"labels": np.array([1, 6])}),
-    ("detections.labels", {"labels": np.array([1, -1])}),
     ("detections.labels", {"labels": np.array([1, 2, 3])}),
     ("detections.boxes3d", {"boxes3d": np.zeros((2, 6))}),
     ("detections.boxes3d", {"boxes3d": np.zeros((1, 7))}),
-    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 1.6, np.nan, 0.1]] * 2)}),
-    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 1.6, np.inf, 0.1]] * 2)}),
-    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 0.0, 3.9, 0.1]] * 2)}),
-    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, -1.5, 1.6, 3.9, 0.1]] * 2)}),
     ("detections.masks", {"masks": np.zeros((3, H, W), bool)}),
     ("detections.masks", {"masks": np.zeros((2, H, W), np.uint8)}),
     ("detections.masks", {"masks": np.zeros((H, W), bool)}),
     ("detections.masks", {"masks": np.zeros((H, W), np.float32)}),
-    ("detections.masks", {"masks": np.full((H, W), 3, np.int32)}),
-    ("detections.masks", {"masks": np.full((H, W), -1, np.int32)}),
     ("detections.masks", {"masks": np.zeros((2, 1, H, W), bool)}),
     ("detections.masks", {"masks": np.zeros(5, bool)}),
 ]
+# ... and bad values, which the engine refuses (validate_frame, System.step).
+BAD_DETECTION_VALUES: list[tuple[str, dict[str, Any]]] = [
+    ("detections.boxes", {"boxes": np.array([[1.0, 2.0, 5.0, np.nan], [9.0, 6.0, 14.0, 10.0]])}),
+    ("detections.boxes", {"boxes": np.array([[1.0, 2.0, 5.0, 6.0], [9.0, 6.0, np.inf, 10.0]])}),
+    ("detections.boxes", {"boxes": np.array([[5.0, 2.0, 1.0, 6.0], [9.0, 6.0, 14.0, 10.0]])}),
+    ("detections.boxes", {"boxes": np.array([[1.0, 6.0, 5.0, 6.0], [9.0, 6.0, 14.0, 10.0]])}),
+    ("detections.scores", {"scores": np.array([0.9, 1.5])}),
+    ("detections.scores", {"scores": np.array([-0.1, 0.5])}),
+    ("detections.scores", {"scores": np.array([np.nan, 0.5])}),
+    ("detections.labels", {"labels": np.array([0, 2])}),
+    ("detections.labels", {"labels": np.array([1, 6])}),
+    ("detections.labels", {"labels": np.array([1, -1])}),
+    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 1.6, np.nan, 0.1]] * 2)}),
+    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 1.6, np.inf, 0.1]] * 2)}),
+    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, 1.5, 0.0, 3.9, 0.1]] * 2)}),
+    ("detections.boxes3d", {"boxes3d": np.array([[1.0, 1.5, 10.0, -1.5, 1.6, 3.9, 0.1]] * 2)}),
+    ("detections.masks", {"masks": np.full((H, W), 3, np.int32)}),
+    ("detections.masks", {"masks": np.full((H, W), -1, np.int32)}),
+]
 
 
-def _swapped_masks() -> np.ndarray:
-    """The two masks of _detections in each other's place (a sort that forgot the masks)."""
-    return np.asarray(_detections()["masks"][::-1])
-
-
-@pytest.mark.parametrize(("field", "changes"), BAD_DETECTIONS)
-def test_bad_detections_raise_naming_the_field(field: str, changes: dict[str, Any]) -> None:
+@pytest.mark.parametrize(("field", "changes"), BAD_DETECTION_SHAPES)
+def test_bad_detection_shapes_raise_naming_the_field(field: str, changes: dict[str, Any]) -> None:
     with pytest.raises(ValueError, match=f"^{field}: expected"):
         Detections(**_detections(**changes))
     # The same fields set after construction are caught by validate_frame.
@@ -172,65 +174,78 @@ def test_bad_detections_raise_naming_the_field(field: str, changes: dict[str, An
         validate_frame(frame, CAMERA)
 
 
+@pytest.mark.parametrize(("field", "changes"), BAD_DETECTION_VALUES)
+def test_bad_detection_values_raise_naming_the_field(field: str, changes: dict[str, Any]) -> None:
+    frame = FrameInput(**_frame(detections=Detections(**_detections(**changes))))
+    with pytest.raises(ValueError, match=f"^{field}: expected"):
+        validate_frame(frame, CAMERA)
+    with pytest.raises(ValueError, match=f"^{field}: expected"):
+        motslam.System(motslam.Config(camera=CAMERA)).step(frame)
+
+
+def _swapped_masks() -> np.ndarray:
+    """The two masks of _detections in each other's place (a sort that forgot the masks)."""
+    return np.asarray(_detections()["masks"][::-1])
+
+
+def _check(**detection_changes: Any) -> None:
+    validate_frame(FrameInput(**_frame(detections=Detections(**_detections(**detection_changes)))))
+
+
 def test_masks_must_agree_with_their_boxes() -> None:
     with pytest.raises(ValueError, match=r"^detections.masks: expected mask 0 to lie in its box"):
-        Detections(**_detections(masks=_swapped_masks()))
+        _check(masks=_swapped_masks())
     instance_map = np.zeros((H, W), np.int32)
     instance_map[2:6, 1:5] = 2  # detection 1's pixels where detection 0 is
     instance_map[6:10, 9:14] = 1
     with pytest.raises(ValueError, match=r"^detections.masks: expected mask 0 to lie in its box"):
-        Detections(**_detections(masks=instance_map))
+        _check(masks=instance_map)
     # A mask a few pixels larger than its box (a dilated mask, a noisy box) is fine; more
     # than half of it outside the box grown by 25 % (at least 4 px) is not.
     masks = np.asarray(_detections()["masks"]).copy()
     masks[0, 1:8, 0:7] = True  # box 0 is [1, 2, 5, 6]; grown by 4 px it holds all 49 pixels
-    Detections(**_detections(masks=masks))
+    _check(masks=masks)
     masks[0, :, :] = False
     masks[0, 0:2, 8:14] = True  # 12 pixels, columns 8 and 9 within the grown box (u <= 10)
     masks[0, 2, 2] = True
     with pytest.raises(ValueError, match=r"^detections.masks: expected mask 0.*got 8 of its 13"):
-        Detections(**_detections(masks=masks))
+        _check(masks=masks)
     # An empty mask is no mask: valid.
     masks[0] = False
-    Detections(**_detections(masks=masks))
+    _check(masks=masks)
 
 
 @pytest.mark.parametrize(
-    ("field", "frame_changes", "detection_changes"),
+    ("field", "frame_changes"),
     [
-        ("image", {"image": np.zeros((H, W, 3), np.float32)}, {}),
-        ("image", {"image": np.zeros((H, W, 3), np.uint16)}, {}),
-        ("image", {"image": np.zeros((H, W, 4), np.uint8)}, {}),
-        ("image", {"image": np.zeros((H, W, 1), np.uint8)}, {}),
-        ("image", {"image": np.zeros((H * W,), np.uint8)}, {}),
-        ("image", {"image": np.zeros((0, W), np.uint8)}, {}),
-        ("image", {"image": [[0, 1], [2, 3]]}, {}),
-        ("image", {"image": None}, {}),
-        ("depth", {"depth": np.zeros((H, W), np.float16)}, {}),
-        ("depth", {"depth": np.zeros((H, W), np.uint16)}, {}),
-        ("depth", {"depth": np.zeros((H, W - 1), np.float32)}, {}),
-        ("depth", {"depth": np.zeros((H, W, 1), np.float32)}, {}),
-        ("timestamp", {"timestamp": np.nan}, {}),
-        ("timestamp", {"timestamp": -np.inf}, {}),
-        ("timestamp", {"timestamp": "0.1"}, {}),
-        ("timestamp", {"timestamp": None}, {}),
-        ("timestamp", {"timestamp": True}, {}),
-        ("timestamp", {"timestamp": np.array([0.1, 0.2])}, {}),
-        ("detections", {"detections": {"boxes": np.zeros((0, 4))}}, {}),
-        ("detections.boxes", {}, {"boxes": np.array([[-9.0, 2.0, -1.0, 6.0], [9, 6, 14, 10]])}),
-        ("detections.boxes", {}, {"boxes": np.array([[1.0, 2.0, 5.0, 6.0], [9, H + 1, 14, 20]])}),
-        ("detections.boxes", {}, {"boxes": np.array([[0.0, 0.0, 0.5, 0.4], [W + 0.5, 0, 20, 5]])}),
-        ("detections.masks", {}, {"masks": np.zeros((2, H, W + 1), bool)}),
-        ("detections.masks", {}, {"masks": np.zeros((H + 1, W), np.int32)}),
+        ("image", {"image": np.zeros((H, W, 3), np.float32)}),
+        ("image", {"image": np.zeros((H, W, 3), np.uint16)}),
+        ("image", {"image": np.zeros((H, W, 4), np.uint8)}),
+        ("image", {"image": np.zeros((H, W, 1), np.uint8)}),
+        ("image", {"image": np.zeros((H * W,), np.uint8)}),
+        ("image", {"image": np.zeros((0, W), np.uint8)}),
+        ("image", {"image": [[0, 1], [2, 3]]}),
+        ("image", {"image": None}),
+        ("depth", {"depth": np.zeros((H, W), np.float16)}),
+        ("depth", {"depth": np.zeros((H, W), np.uint16)}),
+        ("depth", {"depth": np.zeros((H, W - 1), np.float32)}),
+        ("depth", {"depth": np.zeros((H, W, 1), np.float32)}),
+        ("timestamp", {"timestamp": "0.1"}),
+        ("timestamp", {"timestamp": None}),
+        ("timestamp", {"timestamp": True}),
+        ("timestamp", {"timestamp": np.array([0.1, 0.2])}),
+        ("detections", {"detections": {"boxes": np.zeros((0, 4))}}),
+        ("detections.masks", {"detections": "masks", "masks": np.zeros((2, H, W + 1), bool)}),
+        ("detections.masks", {"detections": "masks", "masks": np.zeros((H + 1, W), np.int32)}),
     ],
 )
-def test_bad_frames_raise_naming_the_field(
-    field: str, frame_changes: dict[str, Any], detection_changes: dict[str, Any]
-) -> None:
-    """Rules that need the image's size: checked when the frame is made, and by validate_frame."""
-    if detection_changes:
-        # Valid Detections on their own: they break only the image's size.
-        frame_changes = {"detections": _unchecked(Detections, **_detections(**detection_changes))}
+def test_bad_frame_shapes_raise_naming_the_field(field: str, frame_changes: dict[str, Any]) -> None:
+    """Types and shapes, the image's size included: checked when the frame is made, and by
+    validate_frame when set afterwards."""
+    if frame_changes.get("detections") == "masks":
+        # Valid Detections on their own: their masks break only the image's size.
+        masks = frame_changes["masks"]
+        frame_changes = {"detections": _unchecked(Detections, **_detections(masks=masks))}
     with pytest.raises(ValueError, match=f"^{field}: expected"):
         FrameInput(**_frame(**frame_changes))
     frame = FrameInput(**_frame())
@@ -238,6 +253,29 @@ def test_bad_frames_raise_naming_the_field(
         setattr(frame, name, value)
     with pytest.raises(ValueError, match=f"^{field}: expected"):
         validate_frame(frame, CAMERA)
+
+
+@pytest.mark.parametrize(
+    ("field", "frame_changes", "detection_changes"),
+    [
+        ("timestamp", {"timestamp": np.nan}, {}),
+        ("timestamp", {"timestamp": -np.inf}, {}),
+        ("detections.boxes", {}, {"boxes": np.array([[-9.0, 2.0, -1.0, 6.0], [9, 6, 14, 10]])}),
+        ("detections.boxes", {}, {"boxes": np.array([[1.0, 2.0, 5.0, 6.0], [9, H + 1, 14, 20]])}),
+        ("detections.boxes", {}, {"boxes": np.array([[0.0, 0.0, 0.5, 0.4], [W + 0.5, 0, 20, 5]])}),
+    ],
+)
+def test_bad_frame_values_raise_naming_the_field(
+    field: str, frame_changes: dict[str, Any], detection_changes: dict[str, Any]
+) -> None:
+    """Rules on values (finite timestamps, boxes meeting the image): the engine's."""
+    if detection_changes:
+        frame_changes = {"detections": Detections(**_detections(**detection_changes))}
+    frame = FrameInput(**_frame(**frame_changes))
+    with pytest.raises(ValueError, match=f"^{field}: expected"):
+        validate_frame(frame, CAMERA)
+    with pytest.raises(ValueError, match=f"^{field}: expected"):
+        motslam.System(motslam.Config(camera=CAMERA)).step(frame)
 
 
 def _unchecked(cls: type[Any], **fields: Any) -> Any:
@@ -249,11 +287,11 @@ def _unchecked(cls: type[Any], **fields: Any) -> Any:
 
 
 def test_detections_alone_pass_when_only_the_image_size_breaks_them() -> None:
-    """Without an image size, boxes past the image and masks of another size are fine."""
+    """Without an image size, masks of another size are fine."""
     det = Detections(**_detections(masks=np.zeros((2, 5, 7), bool)))
-    validate_detections(det)
+    det.check()
     with pytest.raises(ValueError, match="^detections.masks: expected"):
-        validate_detections(det, (H, W))
+        det.check((H, W))
 
 
 def test_the_camera_size_is_checked() -> None:
@@ -267,11 +305,11 @@ def test_the_camera_size_is_checked() -> None:
 
 def test_messages_name_the_expected_form() -> None:
     with pytest.raises(ValueError) as info:
-        Detections(**_detections(scores=np.array([0.9, 1.5])))
+        _check(scores=np.array([0.9, 1.5]))
     expected = "detections.scores: expected a real array in [0, 1], got 1.5 at index 1"
     assert str(info.value) == expected
     with pytest.raises(ValueError) as info:
-        Detections(**_detections(labels=np.array([1, 9])))
+        _check(labels=np.array([1, 9]))
     assert str(info.value) == (
         "detections.labels: expected integer class ids (1 Car, 2 Pedestrian, 3 Cyclist, 4 Van, "
         "5 Truck), got 9 at index 1"

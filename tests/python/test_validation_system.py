@@ -47,7 +47,8 @@ def _bad(frame: FrameInput, **changes: Any) -> FrameInput:
     return bad
 
 
-# Frames the C++ binding / engine rejects on its own (whatever the Python layer does).
+# Frames the C++ binding (types and shapes) or the engine (the rules) rejects; the Python layer
+# checks nothing more (motslam.validation runs the same engine checks).
 ENGINE_REJECTS: list[Callable[[FrameInput], FrameInput]] = [
     lambda f: _bad(f, image=f.image[:, :-1]),
     lambda f: _bad(f, image=f.image.astype(np.float32)),
@@ -59,9 +60,6 @@ ENGINE_REJECTS: list[Callable[[FrameInput], FrameInput]] = [
     lambda f: _bad(f, det_boxes3d=np.zeros((len(f.detections), 6))),
     lambda f: _bad(f, det_masks=f.detections.masks[:, :-1]),
     lambda f: _bad(f, det_masks=f.detections.masks.astype(np.uint8)),
-]
-# Frames only the Python rules (motslam.validation) reject.
-PYTHON_REJECTS: list[Callable[[FrameInput], FrameInput]] = [
     lambda f: _bad(f, timestamp=float("nan")),
     lambda f: _bad(f, det_scores=f.detections.scores + 2.0),
     lambda f: _bad(f, det_labels=np.zeros_like(f.detections.labels)),
@@ -130,6 +128,7 @@ def test_rejected_frames_leave_the_engine_unchanged(
     config, seq = frames
     plain = _run(config, seq, _engine_step, lambda: _core.System(config), [])
     assert plain["states"][-1] == "ok" and len(plain["times"]) == len(seq)
+    assert len(ENGINE_REJECTS) == 17
     with_rejects = _run(config, seq, _engine_step, lambda: _core.System(config), ENGINE_REJECTS)
     _assert_identical(plain, with_rejects)
 
@@ -142,40 +141,46 @@ def _checked_step(system: motslam.System, f: FrameInput) -> _core.StepResult:
 def test_rejected_frames_leave_the_system_unchanged(
     frames: tuple[_core.Config, list[FrameInput]],
 ) -> None:
-    """Through motslam.System, with every rule of motslam.validation."""
+    """Through motslam.System, each bad frame refused by motslam.validation first."""
     config, seq = frames
     make = lambda: motslam.System(config)  # noqa: E731
     plain = _run(config, seq, _checked_step, make, [])
-    every = ENGINE_REJECTS + PYTHON_REJECTS
-    _assert_identical(plain, _run(config, seq, _checked_step, make, every))
+    _assert_identical(plain, _run(config, seq, _checked_step, make, ENGINE_REJECTS))
 
 
 def test_system_step_runs_the_validation(frames: tuple[_core.Config, list[FrameInput]]) -> None:
     """motslam.System.step itself rejects every bad frame, state unchanged."""
     config, seq = frames
-    with pytest.raises(ValueError):
-        motslam.System(config).step(PYTHON_REJECTS[1](seq[0]))
+    with pytest.raises(ValueError, match="^detections.scores: expected a real array in"):
+        motslam.System(config).step(_bad(seq[0], det_scores=seq[0].detections.scores + 2.0))
     make = lambda: motslam.System(config)  # noqa: E731
     plain = _run(config, seq, motslam.System.step, make, [])
-    every = ENGINE_REJECTS + PYTHON_REJECTS
-    _assert_identical(plain, _run(config, seq, motslam.System.step, make, every))
+    _assert_identical(plain, _run(config, seq, motslam.System.step, make, ENGINE_REJECTS))
 
 
-def test_a_frame_made_from_bad_fields_never_exists(
+def test_types_and_shapes_are_checked_when_a_frame_is_made(
     frames: tuple[_core.Config, list[FrameInput]],
 ) -> None:
-    _, seq = frames
+    """A frame of the wrong types or shapes never exists; one with bad values (scores out of
+    range, an infinite timestamp) does, and the engine's checks refuse it."""
+    config, seq = frames
     f = seq[0]
+    fields = {k: getattr(f.detections, k) for k in ("boxes", "labels", "masks", "boxes3d")}
     with pytest.raises(ValueError, match="^detections.scores: expected"):
-        Detections(
-            boxes=f.detections.boxes,
-            scores=f.detections.scores + 2.0,
-            labels=f.detections.labels,
-            masks=f.detections.masks,
-            boxes3d=f.detections.boxes3d,
-        )
+        Detections(scores=f.detections.scores[:-1], **fields)
     with pytest.raises(ValueError, match="^timestamp: expected"):
-        FrameInput(image=f.image, depth=f.depth, detections=f.detections, timestamp=np.inf)
+        FrameInput(image=f.image, depth=f.depth, detections=f.detections, timestamp="0.1")  # type: ignore[arg-type]
+    bad = FrameInput(
+        image=f.image,
+        depth=f.depth,
+        detections=Detections(scores=f.detections.scores + 2.0, **fields),
+        timestamp=np.inf,
+    )
+    with pytest.raises(ValueError, match="^timestamp: expected a finite number"):
+        validate_frame(bad, config.camera)
+    bad.timestamp = f.timestamp
+    with pytest.raises(ValueError, match="^detections.scores: expected"):
+        validate_frame(bad, config.camera)
 
 
 def test_a_timestamp_not_after_the_previous_is_rejected(

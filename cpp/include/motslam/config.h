@@ -203,6 +203,10 @@ struct Range {
 /// value of type T in `range` takes, as error messages say it.
 std::string expected_form(const Range& range, bool is_integer);
 
+/// A real number as error messages write it: the shortest text that reads back as `v`, as
+/// Python's repr writes a float (1.0, 0.25, 1e-05, inf, nan).
+std::string number_text(double v);
+
 /// A setting that is a member of Config itself.
 template <typename T>
 struct ConfigField {

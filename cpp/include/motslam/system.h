@@ -6,6 +6,7 @@
 
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,25 @@ struct FrameInput {
   double timestamp = 0.0;
   Detections detections;
 };
+
+/// Mask pixels may stray this far outside their box (a fraction of its size on each side, at
+/// least kMaskBoxMinMarginPx) and no more than kMaskMaxOutside of them beyond that: dilated
+/// masks and noisy boxes pass, masks and boxes out of order (or of another frame) do not.
+inline constexpr double kMaskBoxMargin = 0.25;
+inline constexpr double kMaskBoxMinMarginPx = 4.0;
+inline constexpr double kMaskMaxOutside = 0.5;
+
+/// The rules of the step contract (docs/design.md section 3) that need no history: throws
+/// std::invalid_argument "<field>: expected <form>, got <what>" for the first field of `input`
+/// that breaks one, given the camera of the system.
+///  - image: CV_8UC1 or CV_8UC3 of the camera's size; depth: empty or CV_32FC1 of that size;
+///  - timestamp: finite;
+///  - detections: N rows in every field; boxes finite with x1 < x2, y1 < y2, each meeting
+///    the image [0, W] x [0, H]; scores in [0, 1]; labels object class ids
+///    (objects/object_classes.h); boxes3d rows all finite with h, w, l > 0, or all NaN; the
+///    instance map, when present, of the image's size with values 0..N and each mask lying
+///    in its box (kMaskBoxMargin).
+void check_frame_input(const FrameInput& input, const PinholeCamera& camera);
 
 /// A tracked object of the frame: a confirmed SORT track matched to one of this frame's
 /// detections (DESIGN section 3's out.objects), with its 3D state when Config.object_states.
@@ -97,9 +117,9 @@ class System {
   /// Throws std::invalid_argument naming the setting when config.check() fails.
   explicit System(const Config& config);
 
-  /// Tracks one frame. Throws std::invalid_argument naming the field for an image, depth or
-  /// detections that do not fit the camera; the state is then unchanged. Calls from several
-  /// threads are serialised (the bindings release the GIL).
+  /// Tracks one frame. Throws std::invalid_argument naming the field for an input that breaks
+  /// check_frame_input or whose timestamp is not greater than the last frame's; the state is
+  /// then unchanged. Calls from several threads are serialised (the bindings release the GIL).
   StepResult step(const FrameInput& input);
 
   /// Per tracked frame so far (frames before the initialisation have none, as in ORB-SLAM; the
@@ -120,8 +140,8 @@ class System {
   /// Config.object_states).
   const ObjectMap& object_map() const { return *object_map_; }
   const LocalMappingStats& last_mapping_stats() const { return mapper_->last_stats(); }
-  /// Throws std::invalid_argument naming the field when `input` does not fit the camera.
-  void validate(const FrameInput& input) const;
+  /// The timestamp of the last frame stepped, if any.
+  std::optional<double> last_timestamp() const;
 
  private:
   /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
@@ -134,6 +154,8 @@ class System {
   void fill_object_states(StepResult& out, const SE3& T_wc) const;
   /// A tentative track's pose and size from its detection's 3D box (when it has one).
   void fill_from_detection(TrackedObject& t, const SE3& T_wc) const;
+  /// check_frame_input and the timestamp rule; call with mutex_ held.
+  void validate(const FrameInput& input) const;
   /// The frame's point-based (or BA-refined) object centres into the static classifier, and
   /// erased tracks out of it.
   void update_static_objects(const Frame& frame,

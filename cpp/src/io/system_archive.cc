@@ -1112,10 +1112,4 @@ std::unique_ptr<System> SystemArchive::load(const std::string& path) {
   return deserialize(bytes.data(), bytes.size(), path);
 }
 
-std::optional<double> SystemArchive::last_timestamp(const System& system) {
-  const std::lock_guard<std::mutex> lock(system.mutex_);
-  if (system.records_.empty()) return std::nullopt;
-  return system.records_.back().timestamp;
-}
-
 }  // namespace motslam

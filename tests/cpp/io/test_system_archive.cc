@@ -209,7 +209,7 @@ TEST(SystemArchive, ContinuesBitIdenticallyAfterReload) {
   std::unique_ptr<System> loaded = SystemArchive::deserialize(bytes.data(), bytes.size());
   // Saving the loaded system gives the same bytes: every member survived the trip.
   EXPECT_EQ(SystemArchive::serialize(*loaded), bytes);
-  EXPECT_EQ(*SystemArchive::last_timestamp(*loaded), 0.1 * (kSaveAt - 1));
+  EXPECT_EQ(*loaded->last_timestamp(), 0.1 * (kSaveAt - 1));
   int keyframes = 0, tracked = 0;
   for (int k = kSaveAt; k < kFrames; ++k) {
     const StepResult r = loaded->step(frame_input(k));

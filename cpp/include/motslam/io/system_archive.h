@@ -69,9 +69,6 @@ class SystemArchive {
   /// Reads `path`: ArchiveIoError when it cannot be read, ArchiveError as deserialize.
   static std::unique_ptr<System> load(const std::string& path);
 
-  /// The timestamp of the last frame stepped, if any.
-  static std::optional<double> last_timestamp(const System& system);
-
  private:
   struct Saver;
   struct Loader;
