@@ -13,9 +13,9 @@ training sequence of ``../shared/data/kitti_tracking_train``) and each front-end
 
 * ``oracle``: :class:`motslam.frontends.OracleFrontend` with the default
   :class:`~motslam.frontends.OracleNoise`, the fitted monocular levels: 2D boxes, misses, false
-  positives and scores fitted to RRC, 3D boxes :class:`~motslam.frontends.Box3DNoise` (DESIGN's
-  5 % depth and size errors, ray, yaw and temporal correlation fitted to FCOS3D on 0002), depth
-  BTS-like (AbsRel 0.06);
+  positives and scores fitted to RRC, 3D boxes :class:`~motslam.frontends.Box3DNoise` (the
+  5 % depth and size errors of docs/design.md section 6, ray, yaw and temporal correlation
+  fitted to FCOS3D on 0002), depth BTS-like (AbsRel 0.06);
 * ``pointrcnn`` (replay only): :class:`motslam.frontends.PrecomputedFrontend`, the real RRC 2D
   boxes with the real PointRCNN 3D boxes attached (2D IoU >= 0.5), the oracle's depth;
 

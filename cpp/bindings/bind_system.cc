@@ -506,8 +506,8 @@ Config(camera=PinholeCamera(fx, fy, cx, cy, w, h), mode="rgbd"). Defaults are OR
       });
 
   py::class_<System>(m, "System", R"doc(
-The SLAM engine (DESIGN section 3). Synchronous and deterministic: a keyframe's local mapping
-runs inside the step that made it.)doc")
+The SLAM engine (docs/design.md section 3). Synchronous and deterministic: a keyframe's local
+mapping runs inside the step that made it.)doc")
       .def(py::init<const Config&>(), py::arg("config"))
       .def("step", &step, py::arg("image"), py::arg("depth") = py::none(),
            py::arg("timestamp") = 0.0, py::arg("boxes") = py::none(),

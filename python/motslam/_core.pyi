@@ -1203,8 +1203,8 @@ class StepResult:
 
 class System:
     """
-    The SLAM engine (DESIGN section 3). Synchronous and deterministic: a keyframe's local mapping
-    runs inside the step that made it.
+    The SLAM engine (docs/design.md section 3). Synchronous and deterministic: a keyframe's local
+    mapping runs inside the step that made it.
     """
     @staticmethod
     def load(path: str) -> System:

@@ -1,4 +1,4 @@
-"""Per-frame inputs of the SLAM system (DESIGN section 3, the ``step`` contract).
+"""Per-frame inputs of the SLAM system (docs/design.md section 3, the ``step`` contract).
 
 Both classes check their fields when they are made (:mod:`motslam.validation` has the rules)
 and raise ``ValueError`` naming the field and the expected form. Array fields are stored as

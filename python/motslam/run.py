@@ -1,4 +1,4 @@
-"""Running the system over a recording and writing the results of DESIGN section 4.
+"""Running the system over a recording and writing the results of docs/design.md section 4.
 
 ``run_sequence(source, out_dir)`` is what ``motslam run`` does: it opens the source with a
 loader (:mod:`motslam.loaders`: a sequence folder, a KITTI raw drive, a KITTI tracking
@@ -281,7 +281,7 @@ def run_sequence(
     """Run the system over frames ``[start, end)`` of a source folder (``motslam run``).
 
     Args:
-        seq_dir: a sequence folder (DESIGN section 4; only ``image_02/`` and ``calib.txt``
+        seq_dir: a sequence folder (docs/design.md section 4; only ``image_02/`` and ``calib.txt``
             are required), a KITTI raw drive, a KITTI tracking folder (with ``kitti_seq``) or
             a folder of images (with ``intrinsics``).
         out_dir: where the results go (created).

@@ -21,7 +21,7 @@ StepResult = _core.StepResult
 
 
 class System:
-    """Monocular dynamic SLAM, one :meth:`step` per frame (DESIGN section 3).
+    """Monocular dynamic SLAM, one :meth:`step` per frame (docs/design.md section 3).
 
     Args:
         config: the settings; ``Config(camera=PinholeCamera(fx, fy, cx, cy, w, h))`` at least.

@@ -4,7 +4,7 @@ Each :class:`motslam.StepResult` carries ``objects``: the confirmed SORT tracks 
 frame (``track_id``, ``label``, ``score``, ``box``) and, once the object has a 3D state,
 ``has_pose``, ``T_wo`` (object -> world) and ``dims`` (h, w, l). :class:`TrackLog` gathers them
 into :class:`~motslam.data.TrackingLabels`, which ``motslam eval`` scores with CLEAR MOT and
-KITTI AP. The 3D columns are in the camera frame of each frame (DESIGN section 4): with the
+KITTI AP. The 3D columns are in the camera frame of each frame (docs/design.md section 4): with the
 frame's camera pose ``T_wc``, ``T_co = inv(T_wc) @ T_wo`` gives the KITTI box
 (:func:`motslam._core.pose_to_box3d`: bottom-centre location, dims, ``ry``) and the observation
 angle ``alpha = ry - atan2(x, z)`` wrapped to (-pi, pi] (the KITTI devkit's convention, checked

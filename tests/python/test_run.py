@@ -1,4 +1,4 @@
-"""``motslam run`` end to end: a synthetic sequence in, the DESIGN section 4 results out."""
+"""``motslam run`` end to end: a synthetic sequence in, docs/design.md section 4.2's results out."""
 
 from __future__ import annotations
 

@@ -187,7 +187,8 @@ struct Config {
   bool report_tentative_objects = false;
   /// Standard deviation of a 3D detection's centre along the viewing ray, as a fraction of its
   /// range (across the ray: a fifth of it; at least 0.05 m each). 0.05: the monocular level of
-  /// DESIGN section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer 0.02.
+  /// docs/design.md section 6 (the oracle's Box3DNoise); a LiDAR detector (PointRCNN) is nearer
+  /// 0.02.
   double object_detection_depth_sigma = 0.05;
   /// The reported centre of an object posed from its 3D detection alone (too few points, as
   /// far cars): while its detected centres so far move slower than this (m/s, least squares),

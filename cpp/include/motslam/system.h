@@ -1,8 +1,9 @@
 #pragma once
 
-// The SLAM system behind motslam.System.step (DESIGN section 3): a frame in, the camera pose
-// and tracking state out. Synchronous and deterministic: a keyframe's local mapping runs inside
-// the step that made it, single-threaded, so two runs on the same input give identical outputs.
+// The SLAM system behind motslam.System.step (docs/design.md section 3): a frame in, the camera
+// pose and tracking state out. Synchronous and deterministic: a keyframe's local mapping runs
+// inside the step that made it, single-threaded, so two runs on the same input give identical
+// outputs.
 
 #include <memory>
 #include <mutex>
@@ -25,8 +26,8 @@
 
 namespace motslam {
 
-/// The network outputs of one frame (DESIGN section 3), one row per detection. Stored with the
-/// frame; the multi-object tracking of a later issue consumes them.
+/// The network outputs of one frame (docs/design.md section 3), one row per detection. Stored
+/// with the frame; the multi-object tracking of a later issue consumes them.
 struct Detections {
   Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> boxes;    ///< x1 y1 x2 y2, pixels
   Eigen::VectorXd scores;                                             ///< in [0, 1]
@@ -45,7 +46,8 @@ struct FrameInput {
 };
 
 /// A tracked object of the frame: a confirmed SORT track matched to one of this frame's
-/// detections (DESIGN section 3's out.objects), with its 3D state when Config.object_states.
+/// detections (out.objects of docs/design.md section 3), with its 3D state when
+/// Config.object_states.
 struct TrackedObject {
   int track_id = 0;            ///< stable id, >= 1
   int label = 0;               ///< class id

@@ -1,4 +1,4 @@
-"""On-disk formats of motslam (DESIGN section 4): KITTI calib, poses, labels, depth, masks.
+"""On-disk formats of motslam (docs/design.md section 4): KITTI calib, poses, labels, depth, masks.
 
 Every reader raises ``ValueError`` naming the file and line for malformed input; writers
 raise ``ValueError`` naming the argument for arrays of the wrong form.

@@ -1,4 +1,4 @@
-"""KITTI calibration files (``calib.txt`` of a sequence folder, DESIGN section 4).
+"""KITTI calibration files (``calib.txt`` of a sequence folder, docs/design.md section 4).
 
 Three spellings are read:
 

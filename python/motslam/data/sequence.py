@@ -1,4 +1,4 @@
-"""A motslam sequence folder (DESIGN section 4), the same layout for synthetic and real data.
+"""A motslam sequence folder (docs/design.md section 4): one layout for synthetic and real data.
 
 ::
 

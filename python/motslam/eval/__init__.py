@@ -1,4 +1,4 @@
-"""Evaluation of motslam results (DESIGN section 5).
+"""Evaluation of motslam results (docs/design.md section 5).
 
 * :func:`evaluate_trajectory`: APE / RPE of the camera through evo, Sim(3) and SE(3) aligned.
 * :func:`clear_mot`, :func:`clear_mot_sequences`: CLEAR MOT with motmetrics, KITTI rules.

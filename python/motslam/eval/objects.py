@@ -36,7 +36,7 @@ from motslam.tracks import NO_ANGLE, NO_BOX3D, TrackLog, observation_angle
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Detections below this score are not given to SORT (DESIGN section 1, ``System.step``).
+#: Detections below this score are not given to SORT (docs/design.md section 1, ``System.step``).
 MIN_SCORE = 0.9
 #: Ids of detections no object took start here (above any SORT id of a short run).
 UNMATCHED_ID_BASE = 1_000_000

@@ -1,4 +1,4 @@
-"""Evaluate a result folder of ``motslam run`` against a sequence folder (DESIGN sections 4, 5).
+"""Score a ``motslam run`` result folder against a sequence folder (docs/design.md sections 4, 5).
 
 Reads from the result folder ``trajectory.txt`` (TUM, ``T_wc``) and ``tracks.txt`` (KITTI
 tracking format with score, camera frame of each frame), and from the sequence folder
@@ -23,7 +23,7 @@ from motslam.eval.trajectory import evaluate_trajectory
 
 #: Classes evaluated by default (those of the paper's object tables and KITTI tracking).
 DEFAULT_CLASSES = ("Car", "Pedestrian")
-#: Frame period used when a sequence has no ``times.txt`` (DESIGN section 4).
+#: Frame period used when a sequence has no ``times.txt`` (docs/design.md section 4).
 DEFAULT_FRAME_PERIOD_S = 0.1
 
 

@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 
 #: Ground-truth classes whose matches are neither counted nor penalised (KITTI devkit).
 DISTRACTORS: dict[str, tuple[str, ...]] = {"Car": ("Van",), "Pedestrian": ("Person_sitting",)}
-#: Default IoU threshold of a true positive per mode (DESIGN section 5).
+#: Default IoU threshold of a true positive per mode (docs/design.md section 5).
 DEFAULT_IOU: dict[str, float] = {"2d": 0.5, "3d": 0.25}
 #: KITTI tracking devkit filters.
 MAX_OCCLUSION = 2

@@ -1,4 +1,4 @@
-"""Camera trajectory errors (APE, RPE) through evo's Python API (DESIGN section 5).
+"""Camera trajectory errors (APE, RPE) through evo's Python API (docs/design.md section 5).
 
 The estimate is associated with the ground truth by timestamp (``evo.core.sync``), aligned to
 it with Umeyama's method (``PoseTrajectory3D.align``), once with scale (Sim(3), as the paper

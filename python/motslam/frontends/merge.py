@@ -1,4 +1,4 @@
-"""Score filtering and 2D/3D merging of the networks' detections (DESIGN section 1, point 1).
+"""Score filtering and 2D/3D merging of network detections (docs/design.md section 1, point 1).
 
 The paper: detections scoring below 0.9 are dropped, and a Mask R-CNN detection (2D box +
 mask) and a DD3D detection (3D box) whose 2D boxes overlap with IoU > 0.8 are one object.

@@ -1,4 +1,4 @@
-"""The neural front-end: the paper's networks run on each frame (DESIGN sections 1 and 6).
+"""The neural front-end: the paper's networks run on each frame (docs/design.md sections 1 and 6).
 
 Per frame: Mask R-CNN gives 2D boxes and instance masks, DD3D gives 3D boxes, BTS gives the
 depth map; :func:`motslam.frontends.merge.merge_detections` drops low scores and attaches the

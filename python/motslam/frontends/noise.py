@@ -1,4 +1,4 @@
-"""Seeded, temporally correlated noise models of the oracle front-end (DESIGN section 6).
+"""Seeded, temporally correlated noise models of the oracle front-end (docs/design.md section 6).
 
 The parameters are frozen dataclasses grouped in :class:`OracleNoise`; a component set to
 ``None`` is switched off (the oracle then passes that part of the ground truth unchanged).
@@ -302,7 +302,7 @@ class Box3DNoise:
     follow the stated convention (bottom centre, dims ``dx dy dz`` = ``l h w``, yaw = KITTI
     ``rot_y``), but its depth is ~1.5x too large at every range (a nuScenes model run with
     KITTI's focal length) and its sizes are nuScenes class priors (+17 % l, +21 % w). So the
-    depth and size levels are DESIGN's (5 % of z, 5 %); taken from the file are the ray
+    depth and size levels are design.md's (5 % of z, 5 %); taken from the file are the ray
     direction error (3.0 px robust sd at fx 721: 0.42 % of z), yaw (median |error| 5.4 deg
     for detections with score >= 0.1, i.e. sd 8 deg), and the temporal correlation of the
     de-biased depth error (measured lag-1 0.61, AR(1) rho 0.71 once the short-track bias is
@@ -317,7 +317,7 @@ class Box3DNoise:
     """
 
     # fit_noise: lateral_rel_sd, yaw_median_abs_deg_score_ge_0.1 / 0.674,
-    # depth_rho_fitted_to_lag1, yaw_rho_fitted_to_lag1; depth_rel_sd, size_rel_sd: DESIGN 6
+    # depth_rho_fitted_to_lag1, yaw_rho_fitted_to_lag1; depth_rel_sd, size_rel_sd: design.md 6
     depth_rel_sd: float = 0.05
     lateral_rel_sd: float = 0.0042
     size_rel_sd: float = 0.05

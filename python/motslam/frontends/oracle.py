@@ -1,4 +1,4 @@
-"""The oracle front-end: network-like inputs derived from ground truth (DESIGN section 6).
+"""The oracle front-end: network-like inputs derived from ground truth (docs/design.md section 6).
 
 Depth is the sequence's ground-truth depth degraded as BTS's output; detections are the
 label_02 objects (2D box, instance mask from ``instances/``, 3D box) degraded as the real

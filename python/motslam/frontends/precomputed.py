@@ -15,7 +15,7 @@ sequence's images, labels and poses are, with ``kitti_calib.txt``.
 Each frame's detections are the 2D detector's boxes; each gets the 3D box of the 3D
 detection whose 2D box (PointRCNN's own; FCOS3D's projected with the camera) overlaps it best,
 one-to-one, with IoU >= ``box3d_iou`` (else a NaN row). This is the least merging the
-replay needs; the system's own score/IoU merging rule (DESIGN section 1) is a separate step.
+replay needs; the system's own score/IoU merging rule (docs/design.md section 1) is a separate step.
 
 Masks come from the sequence's rendered ``instances/``: each detection takes the mask of the
 ground-truth object (label_02 row of the frame) its box overlaps best, one-to-one, with IoU >=

@@ -1,6 +1,6 @@
 """Loaders: recordings on disk as :class:`~motslam.frame.FrameInput` s with ground truth.
 
-* :class:`SequenceLoader`: our sequence folder (DESIGN section 4), with a front-end.
+* :class:`SequenceLoader`: our sequence folder (docs/design.md section 4), with a front-end.
 * :class:`KittiRawLoader`: a KITTI raw drive (``image_02/data``, ``oxts/data``, calib files).
 * :class:`KittiTrackingLoader`: the KITTI tracking layout (``training/image_02/SEQ``, ...).
 * :class:`ImageFolderLoader`: a plain folder of images with given intrinsics.

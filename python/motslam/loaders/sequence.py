@@ -1,4 +1,4 @@
-"""Our sequence folder (DESIGN section 4) as a :class:`~motslam.loaders.base.Loader`."""
+"""Our sequence folder (docs/design.md section 4) as a :class:`~motslam.loaders.base.Loader`."""
 
 from __future__ import annotations
 

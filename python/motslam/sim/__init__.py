@@ -1,6 +1,6 @@
 """A synthetic dynamic driving world with full ground truth, rendered with OpenGL.
 
-``generate(scenario, out, ...)`` writes a sequence folder in the layout of DESIGN section 4
+``generate(scenario, out, ...)`` writes a sequence folder in the layout of docs/design.md section 4
 (images, ground-truth depth, KITTI-MOTS instance masks, KITTI tracking labels, poses, calib,
 times); :data:`SCENARIOS` lists the scenarios; ``write_preview`` draws contact sheets of a
 sequence for a quick look.

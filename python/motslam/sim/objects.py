@@ -1,8 +1,8 @@
 """Objects of the synthetic world: classes, sizes, textured cuboids and their trajectories.
 
-An object is a cuboid in its own frame (DESIGN section 3): origin at the box's geometric centre,
-x along the length (the front at +x), y down, z along the width. A :class:`Track` holds its pose
-``T_wo`` (object -> world) in every frame of a sequence.
+An object is a cuboid in its own frame (docs/design.md section 3.4): origin at the box's
+geometric centre, x along the length (the front at +x), y down, z along the width. A
+:class:`Track` holds its pose ``T_wo`` (object -> world) in every frame of a sequence.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Writes a rendered sequence in the motslam sequence layout (DESIGN section 4).
+"""Writes a rendered sequence in the motslam sequence layout (docs/design.md section 4).
 
 Everything goes through the :mod:`motslam.data` writers: ``image_02/NNNNNN.png``,
 ``depth/NNNNNN.png`` (uint16 metres*256), ``instances/NNNNNN.png`` (KITTI-MOTS), and the text

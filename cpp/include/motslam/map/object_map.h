@@ -1,8 +1,9 @@
 #pragma once
-// The dynamic objects of the map (DESIGN section 1, ideas 3 and 4): per confirmed SORT track an
-// ObjectState (class, size, pose history, velocity) owning its foreground points, stored in the
-// object's own frame; and the object co-visibility graph, in which two keyframes are linked iff
-// they observe at least one common object (the paper's F' for the object local BA).
+// The dynamic objects of the map (docs/design.md section 1, ideas 3 and 4): per confirmed SORT
+// track an ObjectState (class, size, pose history, velocity) owning its foreground points,
+// stored in the object's own frame; and the object co-visibility graph, in which two keyframes
+// are linked iff they observe at least one common object (the paper's F' for the object local
+// BA).
 //
 // Frames: T_wo is object -> world; the object frame is the 3D box's (box3d.h: origin at the
 // geometric centre, x along the length, y down, z along the width).

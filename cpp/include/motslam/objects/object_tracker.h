@@ -1,12 +1,12 @@
 #pragma once
 
-// The per-frame object engine (DESIGN section 1, ideas 3 and 4; the paper's "Separate map point
-// creation" and "Foreground data association"): for every confirmed SORT track an ObjectState
-// in the ObjectMap, measured from the frame's 3D detection, associated with its foreground
-// points by the object-pose-guided reprojection K T_cw T_wo p_o, estimated by a pose-only
-// optimisation on those points when enough match, and predicted by a constant-velocity model
-// otherwise. At keyframes the matched points gain observations and the object's other
-// labelled keypoints with a smooth depth inside its box are lifted into new points.
+// The per-frame object engine (docs/design.md section 1, ideas 3 and 4; the paper's "Separate map
+// point creation" and "Foreground data association"): for every confirmed SORT track an ObjectState
+// in the ObjectMap, measured from the frame's 3D detection, associated with its foreground points
+// by the object-pose-guided reprojection K T_cw T_wo p_o, estimated by a pose-only optimisation on
+// those points when enough match, and predicted by a constant-velocity model otherwise. At
+// keyframes the matched points gain observations and the object's other labelled keypoints with a
+// smooth depth inside its box are lifted into new points.
 //
 // Runs after the camera pose of the frame is known; it never touches the background map.
 

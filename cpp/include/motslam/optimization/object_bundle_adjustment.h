@@ -1,7 +1,7 @@
 #pragma once
 
 // The foreground part of the object local bundle adjustment (the paper's section "Object local
-// bundle adjustment", DESIGN section 1 idea 4), run by LocalMapper inside the same Ceres
+// bundle adjustment", docs/design.md section 1 idea 4), run by LocalMapper inside the same Ceres
 // problem as the background part:
 //
 //   e_fg = sum over t in F' of rho(|z - pi(K T_cw^t T_wo^t p_o)|^2_Sigma)
