@@ -26,12 +26,11 @@ constexpr double kDefaultDt = 0.1;
 // timestamps a car's old velocity says nothing, and velocity * dt could overflow SE3::exp.
 constexpr double kMaxPredictionDt = 2.0;
 
-// The output fusion's uncertainties (fuse_detection_centre), measured on the oracle inputs
-// of seed 0 (the points' error per range bucket against the detections'): a detection's centre
-// error across the ray is a fifth of the one along it (the oracle's is smaller, 0.0042 of the
-// range, but the floor takes over below 12 m), at least kMinDetectionSigma; the points' sd is
-// (kPointsSigma + kPointsSigmaRange * range) at kPointsSigmaCount inliers, growing as
-// 1 / sqrt(inliers).
+// The output fusion's uncertainties (fuse_detection_centre), fitted on the oracle inputs
+// (docs/experiments.md, Output fusion: how far to trust points and detections): a detection's
+// centre error across the ray is a fifth of the one along it, at least kMinDetectionSigma; the
+// points' sd is (kPointsSigma + kPointsSigmaRange * range) at kPointsSigmaCount inliers, growing
+// as 1 / sqrt(inliers).
 constexpr double kDetectionLateralRatio = 0.2;
 constexpr double kMinDetectionSigma = 0.05;
 constexpr double kPointsSigma = 0.3;
@@ -356,8 +355,8 @@ void ObjectTracker::update_object(ObjectState& object, const ObjectMeasurement& 
     return;
   }
   // Velocity between two measured estimates (detection, points or object BA), exponentially
-  // smoothed. (Only between estimates of the same kind, points with points and detections with
-  // detections, was tried: no better, highway 24 frames BA-refined rows 0.66 m vs 0.35 m.)
+  // smoothed; pairing only estimates of one kind measured worse (docs/experiments.md, Object
+  // velocity between estimates of one kind, tried and dropped).
   if (object.has_pose && measured(object.source) && source != ObjectPoseSource::kPredicted) {
     const SE3::Tangent xi = (object.T_wo.inverse() * *estimate).log() / dt;
     // The first measurement is taken as it is.

@@ -499,9 +499,9 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
 // ORB-SLAM's KeyFrameCulling over the new keyframe's covisible keyframes (ORB-SLAM2's count:
 // a point is redundant when at least 3 other keyframes see it at the same or a finer scale;
 // ORB-SLAM3 asks for more than 3). In forward motion it seldom fires, as in ORB-SLAM: a close
-// point is seen by few keyframes, and the newer ones see it at a coarser scale (urban, 60
-// frames at 1242x375: 17 % of a candidate's close points redundant on average, 52 % at most;
-// with fuse_points 22 % and 62 %), so it cannot bound an exploring map: max_keyframes does.
+// point is seen by few keyframes, and the newer ones see it at a coarser scale, so it cannot
+// bound an exploring map: max_keyframes does (docs/experiments.md, Keyframe culling in forward
+// motion and the bounded map).
 void LocalMapper::cull_keyframes(KeyFrame& kf) {
   const long origin = map_.keyframes().begin()->first;
   const bool depth_points = config_.mode != Mode::kMono;

@@ -73,9 +73,8 @@ class DepthNoise:
 
     Only ``abs_rel`` and ``max_depth`` come from BTS (its published table and its output
     cap); the spatial/temporal structure and the edge bleeding are design choices, as no
-    BTS output is available here to fit them. On a simulated ``urban`` sequence (20 frames,
-    1242x375) the defaults give AbsRel 0.059, SqRel 0.160, RMSE 2.05 m, d1 0.984 against
-    BTS's 0.060 / 0.249 / 2.798 / 0.955: the same mean error, lighter tails.
+    BTS output is available here to fit them. The defaults give BTS's mean error with lighter
+    tails (docs/experiments.md, The oracle's noise fitted to the real detectors).
 
     Attributes:
         abs_rel: AbsRel of the multiplicative error field alone (BTS DenseNet-161 on the
@@ -111,11 +110,9 @@ class Box2DNoise:
         bias: mean error of x1, y1, x2, y2 (median of the fit; detector boxes sit slightly
             right/down of the labels).
         sigma: standard deviation of x1, y1, x2, y2 errors (fraction of box height).
-        rho: AR(1) coefficient of each edge's error. RRC's measured lag-1 autocorrelation
-            of the horizontal centre error (median over tracks, consecutive matched frames,
-            track mean removed) is 0.51; that estimate is biased low on short tracks with
-            gaps, and rho = 0.62 is what gives 0.51 when measured the same way on the same
-            tracks' frame sets (``fit_noise``: rho_fitted_to_lag1_median).
+        rho: AR(1) coefficient of each edge's error: the value that re-measures as RRC's
+            lag-1 autocorrelation of the centre error, whose per-track estimate is biased low
+            on short tracks with gaps (``fit_noise``: rho_fitted_to_lag1_median).
         vertical_corr: correlation between the y1 and y2 errors (RRC: 0.56).
         track_scale_sd: sd of the log of a per-track scale of the errors (some tracks are
             much worse than others: heavy tails of the pooled errors).
@@ -298,15 +295,11 @@ class Box3DNoise:
     (so by about 5 % of z) and across it by ``lateral_rel_sd`` of z; sizes get a relative
     error ``size_rel_sd``, yaw an error of sd ``yaw_sd_deg``.
 
-    What the FCOS3D file of sequence 0002 can and cannot give (``fit_noise``): its columns
-    follow the stated convention (bottom centre, dims ``dx dy dz`` = ``l h w``, yaw = KITTI
-    ``rot_y``), but its depth is ~1.5x too large at every range (a nuScenes model run with
-    KITTI's focal length) and its sizes are nuScenes class priors (+17 % l, +21 % w). So the
-    depth and size levels are design.md's (5 % of z, 5 %); taken from the file are the ray
-    direction error (3.0 px robust sd at fx 721: 0.42 % of z), yaw (median |error| 5.4 deg
-    for detections with score >= 0.1, i.e. sd 8 deg), and the temporal correlation of the
-    de-biased depth error (measured lag-1 0.61, AR(1) rho 0.71 once the short-track bias is
-    undone) and of yaw (0.43, rho 0.51).
+    The FCOS3D file of sequence 0002 (``fit_noise``) gives the ray direction error, the yaw
+    error and the temporal correlations, but not the depth and size levels: its depth is
+    about 1.5x too large and its sizes are nuScenes priors, so those two are the levels of
+    docs/design.md section 6 (5 % of z, 5 %; docs/experiments.md, The oracle's noise fitted to
+    the real detectors).
 
     Attributes:
         centre_rho: lag-1 autocorrelation of the centre errors.
@@ -317,7 +310,7 @@ class Box3DNoise:
     """
 
     # fit_noise: lateral_rel_sd, yaw_median_abs_deg_score_ge_0.1 / 0.674,
-    # depth_rho_fitted_to_lag1, yaw_rho_fitted_to_lag1; depth_rel_sd, size_rel_sd: design.md 6
+    # depth_rho_fitted_to_lag1, yaw_rho_fitted_to_lag1; depth_rel_sd, size_rel_sd: design.md 6.2
     depth_rel_sd: float = 0.05
     lateral_rel_sd: float = 0.0042
     size_rel_sd: float = 0.05

@@ -75,13 +75,11 @@ std::vector<bool> smooth_depth_flags(const Frame& frame, const cv::Mat& depth, i
 /// from a camera centred at camera_w. The detection's covariance is anisotropic about the ray
 /// r (range |c_det - camera_w|): sd max(depth_sigma * r, 0.05) along it, max(depth_sigma / 5 *
 /// r, 0.05) across; the points' is isotropic, sd points_sigma_scale (0.3 + 0.03 r)
-/// sqrt(50 / num_points) m (chosen on the dumped rows of the oracle inputs, seed 0: parked,
-/// urban, dense, replay 0003; fuse_outputs halves it for a pose the object BA refined, which
-/// averages the detections of up to 5 keyframes: dense centre error 0.20 m -> 0.14 m, parked
-/// AP_bv 81.0/66.6/60.8 -> 80.5/64.4/60.5, urban and replay 0003 unchanged). Returns
-/// T_wo_points with its translation replaced by the fused centre (the box origin is its
-/// geometric centre; the rotation stays the points', which the detection's yaw did not improve:
-/// parked AP_bv with the detection's yaw 72.2/60.9/57.2 vs 72.2/60.8/57.2).
+/// sqrt(50 / num_points) m (fuse_outputs halves it for a pose the object BA refined, which
+/// averages the detections of up to 5 keyframes). Returns T_wo_points with its translation
+/// replaced by the fused centre (the box origin is its geometric centre); the rotation stays the
+/// points', which the detection's yaw did not improve. The constants were fitted on the oracle
+/// inputs (docs/experiments.md, Output fusion: how far to trust points and detections).
 SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_wo_detection,
                           const Eigen::Vector3d& camera_w, double depth_sigma,
                           double points_sigma_scale = 1.0);
@@ -113,15 +111,9 @@ class ObjectTracker {
   /// by object_box_margin; an object without a size yet: within 3 m of its origin), and the
   /// keyframe's object set. An object whose pose is this frame's detection (its points gave
   /// none) drops its points and keyframe poses first: they were in another object frame.
-  /// Does nothing for another frame. (Sliding a new object's box along the viewing ray onto
-  /// the depth before its first lifting was tried and dropped: with the oracle noise it made
-  /// the centres worse, urban 30 frames paired median 1.36 m vs 1.11 m without. Scaling a
-  /// detection-posed object's keypoint depths by one factor fitted to its box before the box
-  /// test, k in [0.7, 1.4] (the median ray entry into the box, or the k putting most points in
-  /// the grown box nearest 1, at first liftings or at all), was tried and dropped too: parked +
-  /// replay 0003 AP_bv 81.7/66.6/61.4 became 75.0/65.1/60.4, 82.0/66.2/61.2, 79.9/66.8/63.7,
-  /// dense centre error 0.14 m -> 0.15-0.19 m; far objects (> 30 m) have ~5 smooth labelled
-  /// keypoints, too few for a point-based pose whatever their depth.)
+  /// Does nothing for another frame. (Aligning a new object's depths with its box before the
+  /// lifting measured worse: docs/experiments.md, Foreground lifting: aligning the depth to the
+  /// box, tried and dropped.)
   void process_keyframe(const KeyFrame& kf);
 
   /// The reported poses of the last tracked frame, once its camera pose is final (T_cw: after
@@ -134,13 +126,9 @@ class ObjectTracker {
   /// of that history while it stands still (object_standing_fusion_max_speed > 0;
   /// standing_object_fusion.h), the detection as it is otherwise. The objects' own states are
   /// untouched: the points, the keyframe poses and the next prediction keep their T_wo.
-  /// (A constant-velocity Kalman filter in the world frame on every object's centre and yaw,
-  /// detections with the same covariance, was tried first on the dumped rows of seed 0 and
-  /// dropped: the detections' errors are correlated over frames (AR(1) 0.71), so it averaged
-  /// little and lagged; parked AP_bv 72.2/60.8/57.2 -> 67.2/64.6/56.8, urban detection-posed
-  /// rows' median centre error 1.24 -> 1.39 m. Averaging the standing objects' yaw as well
-  /// was tried with the standing fusion, offline on seeds 0 and 1, and dropped: pooled AP_bv
-  /// 81.8/72.4/65.3 -> 81.3/70.0/65.2.)
+  /// (A Kalman filter on the outputs lagged behind the detections' time-correlated errors, and
+  /// averaging the standing objects' yaw lost AP: docs/experiments.md, Output fusion: how far to
+  /// trust points and detections, and Standing-object fusion.)
   void fuse_outputs(const SE3& T_cw);
 
   /// Forgets the per-frame results and velocity history (the ObjectMap is reset by its owner).

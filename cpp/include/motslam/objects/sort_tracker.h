@@ -32,23 +32,15 @@
 // tests/python/test_mot_sort.py): its one-to-one shortcut (skip the assignment when every row and
 // column has at most one IoU > threshold) is not taken, the assignment always runs; new tracks are
 // made in increasing detection index (sort.py appends gate-rejected detections after the never-
-// assigned ones). On the RRC Car boxes of 0000-0010 (score >= 0.9) with sort.py's settings, the
-// shortcut changes the association in 4 of 4146 frames (seq 0008) and the birth order only
-// renumbers tracks born in the same frame. Labels: a track keeps the label of the detection that
+// assigned ones). On the real RRC boxes either changes almost nothing (docs/experiments.md, SORT
+// settings on the real RRC detections). Labels: a track keeps the label of the detection that
 // created it; with class_aware (default) a detection can only match a track of its own label.
 //
 // Defaults: iou_threshold 0.3 (sort.py); max_age = 8, min_hits = 1, persistent confirmation, chosen
-// on the RRC detections of KITTI tracking training (Car and Pedestrian boxes with score >= 0.9
-// through one class-aware tracker; no Pedestrian box scores 0.9, so these are Cars; 2D CLEAR MOT of
-// Car at IoU 0.5 against label_02 with the devkit's ignore rules; selected on 0000-0005, checked on
-// 0006-0010; the table comes from examples/eval_sort_rrc.py). MOTA rises with max_age up to 8 and
-// is flat beyond (0000-0010, min_hits 0: 0.8662 at max_age 0, 0.8729 at 3, 0.8743 at 8, 0.8741 at
-// 12). It falls with min_hits (max_age 8: 0.8743 at 0, 0.8550 at 1, 0.8309 at 2, 0.8057 at 3),
-// since every frame of confirmation delay is a miss, while ID switches fall faster (251, 129, 78,
-// 41). min_hits = 1 is taken, not the MOTA-best 0: it halves the ID switches and false positives
-// (41 -> 23) for 0.019 MOTA (IDF1 0.8856 vs 0.8809), keeping single-frame false positives from
-// becoming map objects; min_hits = 0 gives the MOTA-best setting. Persistent confirmation is never
-// worse and gains up to 0.013 MOTA at min_hits >= 2.
+// by 2D CLEAR MOT on the real RRC car detections of KITTI tracking. MOTA is flat beyond max_age 8;
+// min_hits 1 gives up a little MOTA against 0 but halves the ID switches and false positives,
+// keeping single-frame false positives from becoming map objects (docs/experiments.md, SORT
+// settings on the real RRC detections).
 
 #include <vector>
 

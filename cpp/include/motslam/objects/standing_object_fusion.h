@@ -14,15 +14,9 @@
 // track jumped to another car). The centre is reported fused only while the history's
 // least-squares speed is below max_speed.
 //
-// Measured with the oracle inputs on urban, parked, dense, highway, static and replay 0003, KITTI
-// AP pooled over the 18 runs of seeds 2-4 (seeds 0 and 1 chose the settings), against this off:
-// AP_bv E/M/H 76.4/59.7/55.8 -> 78.9/64.2/59.9, AP_3D 72.3/57.7/54.4 -> 77.2/62.6/58.8 (raw
-// input detections 74.1/58.6/55.2 and 72.1/56.7/53.6). The settings, tried on the runs of seeds
-// 0 and 1 replayed offline (pooled AP_bv): without the gate Moderate gains 2.6 points less; a
-// speed bound of 2 m/s gains 0.7-3.5 points less than 4 m/s; a plain mean instead of the
-// information weighting loses Easy (near cars' good detections drown among far ones). The drift
-// term changed those runs by 0.1-0.2 points only; the drift it models is real (fusing with the
-// ground-truth camera poses instead gained 1.3 more Easy points) and grows with longer drives.
+// On held-out seeds it lifts the system's pooled AP_bv and AP_3D by several points, to above the
+// raw detections'; the gate, the speed bound and the information weighting each measured better
+// than their alternatives (docs/experiments.md, Standing-object fusion).
 #include <deque>
 #include <map>
 #include <optional>

@@ -69,8 +69,8 @@ class BTS:
     NYU); ``focal_scaling`` is the KITTI model's ``depth * focal / 715.0873`` (False for NYU).
     ``input_scale`` resizes the image before the network (speed for accuracy); the depth is
     resized back to the input size and the focal scaled by the same factor. ``channels_last``
-    (default) runs the convolutions in NHWC memory layout, about 25 % faster on the CPU for the
-    same result up to float rounding.
+    (default) runs the convolutions in NHWC memory layout, for the same result up to float
+    rounding (its speed: docs/experiments.md, CPU time of the networks).
     """
 
     def __init__(
