@@ -87,7 +87,7 @@ struct Config {
   double keyframe_ratio_mono = 0.9;
   /// The mapper runs inside the step, so ORB-SLAM's "mapper idle" condition becomes a least
   /// number of frames between keyframes; monocular forward motion otherwise makes almost every
-  /// frame a keyframe (docs/experiments.md, keyframe spacing).
+  /// frame a keyframe (docs/experiments.md, "Monocular keyframe spacing on KITTI odometry 06").
   int keyframe_min_frames = 0;
   int keyframe_min_frames_mono = 3;
   double keyframe_urgent_ratio_mono = 0.5;
@@ -99,7 +99,7 @@ struct Config {
   double min_detection_score = 0.9;
   SortConfig sort;
   /// Keypoints on a mask's border (ORB corners sit on silhouettes) otherwise leak into the
-  /// background (docs/experiments.md, mask margin).
+  /// background (docs/experiments.md, "Mask margin and missed-track labels on dense traffic").
   int mask_margin_px = 10;
   /// Detectors miss a car for a few frames, and its points would then enter the background map.
   int missed_track_frames = 4;
@@ -126,16 +126,18 @@ struct Config {
   bool object_output_fusion = true;
   bool report_tentative_objects = false;
   /// 0.05 is the monocular level of the oracle's Box3DNoise (docs/design.md section 6); a
-  /// LiDAR detector (PointRCNN) is nearer 0.02.
+  /// LiDAR detector (PointRCNN) is nearer 0.02 (docs/experiments.md, "Output fusion: how far
+  /// to trust points and detections").
   double object_detection_depth_sigma = 0.05;
   /// Far parked cars have too few points for a pose of their own; all their detections so far,
   /// fused in the world frame, place them better than the last one (docs/experiments.md,
-  /// standing-object fusion).
+  /// "Standing-object fusion").
   double object_standing_fusion_max_speed = 4.0;
   /// Keeping parked cars out of the background loses the texture of streets lined with them.
   /// Off by default: after a sudden camera jump along a row of identical parked cars the camera
-  /// can lock onto the next car (docs/experiments.md, static objects). The speed ratio absorbs
-  /// the depth map's scale error, which makes a static object seem to move.
+  /// can lock onto the next car (docs/experiments.md, "Static objects on streets of parked
+  /// cars"). The speed ratio absorbs the depth map's scale error, which makes a static object
+  /// seem to move.
   double static_object_max_speed = 0.0;
   double static_object_speed_ratio = 0.15;
   double static_object_window = 1.0;
@@ -143,7 +145,7 @@ struct Config {
 
   // --- local mapping ---
   /// Off by default: along facades that repeat, a sudden jump locks onto the wrong period
-  /// (docs/experiments.md, point fusion).
+  /// (docs/experiments.md, "Point fusion between keyframes").
   bool fuse_points = false;
   /// ORB-SLAM RGB-D's bf / fx (KITTI's stereo rig).
   double virtual_baseline = 0.54;
