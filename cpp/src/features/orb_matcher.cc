@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -22,23 +23,6 @@ void require_descriptors(const cv::Mat& d, const char* name) {
   throw std::invalid_argument(std::string(name) + ": expected N x 32 CV_8UC1 descriptors, got " +
                               std::to_string(d.rows) + " x " + std::to_string(d.cols) +
                               " of type " + std::to_string(d.type()));
-}
-
-// Keeps, for each train index, the match of lowest distance (the lower query on ties); the
-// result is sorted by query.
-std::vector<DescriptorMatch> unique_by_train(std::vector<DescriptorMatch> matches) {
-  std::sort(matches.begin(), matches.end(), [](const DescriptorMatch& a, const DescriptorMatch& b) {
-    if (a.train != b.train) return a.train < b.train;
-    if (a.distance != b.distance) return a.distance < b.distance;
-    return a.query < b.query;
-  });
-  std::vector<DescriptorMatch> out;
-  for (const DescriptorMatch& m : matches) {
-    if (out.empty() || out.back().train != m.train) out.push_back(m);
-  }
-  std::sort(out.begin(), out.end(),
-            [](const DescriptorMatch& a, const DescriptorMatch& b) { return a.query < b.query; });
-  return out;
 }
 
 }  // namespace
@@ -63,6 +47,21 @@ void hamming_distances(const cv::Mat& a, const cv::Mat& b, cv::Mat& out) {
     int* o = out.ptr<int>(i);
     for (int j = 0; j < b.rows; ++j) o[j] = hamming_distance(ai, b.ptr<std::uint8_t>(j));
   }
+}
+
+std::vector<DescriptorMatch> unique_by_train(std::vector<DescriptorMatch> matches) {
+  std::sort(matches.begin(), matches.end(), [](const DescriptorMatch& a, const DescriptorMatch& b) {
+    if (a.train != b.train) return a.train < b.train;
+    if (a.distance != b.distance) return a.distance < b.distance;
+    return a.query < b.query;
+  });
+  std::vector<DescriptorMatch> out;
+  for (const DescriptorMatch& m : matches) {
+    if (out.empty() || out.back().train != m.train) out.push_back(m);
+  }
+  std::sort(out.begin(), out.end(),
+            [](const DescriptorMatch& a, const DescriptorMatch& b) { return a.query < b.query; });
+  return out;
 }
 
 KeypointGrid::KeypointGrid(const std::vector<cv::KeyPoint>& keypoints, int width, int height,
@@ -120,6 +119,42 @@ std::vector<int> KeypointGrid::in_radius(double u, double v, double radius, int 
   return out;
 }
 
+std::optional<DescriptorMatch> best_projection_match(int query, const std::uint8_t* descriptor,
+                                                    const std::vector<int>& candidates,
+                                                    const KeypointGrid& grid,
+                                                    const cv::Mat& train_descriptors,
+                                                    const ProjectionSearchParams& params,
+                                                    const std::vector<std::uint8_t>* train_taken) {
+  std::vector<int> dists(candidates.size(), INT_MAX);
+  int best = INT_MAX, best_k = -1;
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const int j = candidates[k];
+    if (train_taken != nullptr && (*train_taken)[j] != 0) continue;
+    dists[k] = hamming_distance(descriptor, train_descriptors.ptr<std::uint8_t>(j));
+    if (dists[k] < best) {
+      best = dists[k];
+      best_k = static_cast<int>(k);
+    }
+  }
+  if (best_k < 0 || best > params.max_distance) return std::nullopt;
+  const int best_idx = candidates[best_k];
+  // The second best: among the best's octave only when asked (a corner seen at two
+  // levels is no ambiguity).
+  int second = INT_MAX;
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    if (static_cast<int>(k) == best_k || dists[k] == INT_MAX) continue;
+    if (params.ratio_same_octave_only && grid.octave(candidates[k]) != grid.octave(best_idx)) {
+      continue;
+    }
+    second = std::min(second, dists[k]);
+  }
+  if (params.ratio < 1.0 && second != INT_MAX &&
+      static_cast<double>(best) > params.ratio * static_cast<double>(second)) {
+    return std::nullopt;
+  }
+  return DescriptorMatch{query, best_idx, best};
+}
+
 std::vector<DescriptorMatch> match_by_projection(const std::vector<ProjectionQuery>& queries,
                                                  const cv::Mat& query_descriptors,
                                                  const KeypointGrid& grid,
@@ -145,36 +180,10 @@ std::vector<DescriptorMatch> match_by_projection(const std::vector<ProjectionQue
     }
     const std::vector<int> candidates =
         grid.in_radius(query.uv.x(), query.uv.y(), query.radius, min_oct, max_oct);
-    const std::uint8_t* d = query_descriptors.ptr<std::uint8_t>(static_cast<int>(q));
-    std::vector<int> dists(candidates.size(), INT_MAX);
-    int best = INT_MAX, best_k = -1;
-    for (size_t k = 0; k < candidates.size(); ++k) {
-      const int j = candidates[k];
-      if (train_taken != nullptr && (*train_taken)[j] != 0) continue;
-      dists[k] = hamming_distance(d, train_descriptors.ptr<std::uint8_t>(j));
-      if (dists[k] < best) {
-        best = dists[k];
-        best_k = static_cast<int>(k);
-      }
-    }
-    if (best_k < 0 || best > params.max_distance) continue;
-    const int best_idx = candidates[best_k];
-    // The second best: among the best's octave only when asked (a corner seen at two
-    // levels is no ambiguity).
-    int second = INT_MAX;
-    for (size_t k = 0; k < candidates.size(); ++k) {
-      if (static_cast<int>(k) == best_k || dists[k] == INT_MAX) continue;
-      if (params.ratio_same_octave_only &&
-          grid.octave(candidates[k]) != grid.octave(best_idx)) {
-        continue;
-      }
-      second = std::min(second, dists[k]);
-    }
-    if (params.ratio < 1.0 && second != INT_MAX &&
-        static_cast<double>(best) > params.ratio * static_cast<double>(second)) {
-      continue;
-    }
-    matches.push_back({static_cast<int>(q), best_idx, best});
+    const std::optional<DescriptorMatch> m = best_projection_match(
+        static_cast<int>(q), query_descriptors.ptr<std::uint8_t>(static_cast<int>(q)), candidates,
+        grid, train_descriptors, params, train_taken);
+    if (m) matches.push_back(*m);
   }
   return params.unique_train ? unique_by_train(std::move(matches)) : matches;
 }

@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <optional>
 #include <set>
-#include <tuple>
 
 #include "motslam/geometry/box3d.h"
 #include "motslam/features/orb_matcher.h"
@@ -203,51 +204,41 @@ int ObjectTracker::search(
   const PinholeCamera& cam = frame.camera();
   const double r = config_.object_search_radius_px;
   const double max_radius = r * frame.scale_factor(std::max(0, frame.orb().n_levels - 1));
-  struct Proposal {
-    int distance;
-    long point_id;
-    int keypoint;
-    std::shared_ptr<ObjectPoint> point;
-  };
-  std::vector<Proposal> proposals;
+  // An object point has no distance range to predict its level from: each keypoint of the
+  // object is a candidate within r times its own level's scale, and the ratio test looks at
+  // every level.
+  ProjectionSearchParams params;
+  params.max_distance = kOrbThHigh;
+  params.ratio = kMatchRatio;
+  params.ratio_same_octave_only = false;
+  std::vector<std::shared_ptr<ObjectPoint>> found_points;
+  std::vector<DescriptorMatch> found;
   int visible = 0;
   for (const auto& [id, p] : object.points) {
     if (p->bad) continue;
     const Eigen::Vector3d p_c = T_co * p->p_o;
     if (!(p_c.z() > 0.0)) continue;
     const Eigen::Vector2d uv = cam.project(p_c);
-    if (!(uv.x() >= 0.0 && uv.x() < cam.width() && uv.y() >= 0.0 && uv.y() < cam.height())) {
-      continue;
-    }
+    if (!cam.in_image(uv)) continue;
     ++visible;
-    int best = 256, second = 256, best_i = -1;
+    std::vector<int> candidates;
     for (int j : frame.grid().in_radius(uv.x(), uv.y(), max_radius)) {
       if (frame.label(j) != object.track_id) continue;
       if ((frame.uv(j) - uv).norm() > r * frame.scale_factor(frame.octave(j))) continue;
-      const int d = hamming_distance(p->descriptor, frame.descriptor(j));
-      if (d < best) {
-        second = best;
-        best = d;
-        best_i = j;
-      } else if (d < second) {
-        second = d;
-      }
+      candidates.push_back(j);
     }
-    if (best_i < 0 || best > kOrbThHigh || best > kMatchRatio * second) continue;
-    proposals.push_back({best, id, best_i, p});
+    // Queries are numbered in point id order, so a tie for a keypoint goes to the lower id.
+    const std::optional<DescriptorMatch> m =
+        best_projection_match(static_cast<int>(found_points.size()),
+                              p->descriptor.ptr<std::uint8_t>(), candidates, frame.grid(),
+                              frame.descriptors(), params);
+    if (!m) continue;
+    found.push_back(*m);
+    found_points.push_back(p);
   }
-  // One point per keypoint: the lowest distance wins (the lower point id on ties).
-  std::sort(proposals.begin(), proposals.end(), [](const Proposal& a, const Proposal& b) {
-    return std::tie(a.distance, a.point_id) < std::tie(b.distance, b.point_id);
-  });
-  std::vector<bool> taken(static_cast<size_t>(frame.size()), false);
-  for (const auto& pr : proposals) {
-    if (taken[static_cast<size_t>(pr.keypoint)]) continue;
-    taken[static_cast<size_t>(pr.keypoint)] = true;
-    matches.emplace_back(pr.point, pr.keypoint);
+  for (const DescriptorMatch& m : unique_by_train(std::move(found))) {
+    matches.emplace_back(found_points[m.query], m.train);
   }
-  std::sort(matches.begin(), matches.end(),
-            [](const auto& a, const auto& b) { return a.first->id < b.first->id; });
   return visible;
 }
 
@@ -301,11 +292,7 @@ void ObjectTracker::update_object(ObjectState& object, const ObjectMeasurement& 
         if (p->bad) continue;
         const Eigen::Vector3d p_c = T_co * p->p_o;
         if (!(p_c.z() > 0.0)) continue;
-        const Eigen::Vector2d uv = frame.camera().project(p_c);
-        if (uv.x() >= 0.0 && uv.x() < frame.camera().width() && uv.y() >= 0.0 &&
-            uv.y() < frame.camera().height()) {
-          ++p->visible;
-        }
+        if (frame.camera().in_image(frame.camera().project(p_c))) ++p->visible;
       }
     }
   }

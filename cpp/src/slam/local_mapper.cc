@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -22,6 +23,7 @@
 #include "motslam/optimization/reprojection_error.h"
 #include "motslam/optimization/se3_manifold.h"
 #include "motslam/geometry/triangulation.h"
+#include "motslam/slam/projection_search.h"
 
 namespace motslam {
 
@@ -204,15 +206,13 @@ void LocalMapper::fuse_into(KeyFrame& target, const std::vector<std::shared_ptr<
   const double scale = config_.orb.scale_factor;
   for (const auto& mp : points) {
     if (mp->bad() || mp->observed_by(target.id())) continue;
-    const Eigen::Vector3d p_c = f.T_cw() * mp->p_w();
-    if (p_c.z() <= 0.0) continue;
-    const Eigen::Vector2d uv = cam.project(p_c);
-    if (!cam.in_image(uv)) continue;
-    const Eigen::Vector3d ray = mp->p_w() - centre;
-    const double dist = ray.norm();
-    if (dist < 0.8 * mp->min_distance() || dist > 1.2 * mp->max_distance()) continue;
-    if (ray.dot(mp->normal()) < 0.5 * dist) continue;
-    const int octave = predict_octave(dist, mp->max_distance(), scale, config_.orb.n_levels);
+    const std::optional<PointInView> view = project_map_point(*mp, f.T_cw(), centre, cam);
+    if (!view) continue;
+    // ORB-SLAM's Fuse bounds the viewing angle by the product, not by view_cos() < 0.5 (the
+    // two differ by rounding at the bound).
+    if (view->view_dot < 0.5 * view->distance) continue;
+    const Eigen::Vector2d& uv = view->uv;
+    const int octave = mp->predict_octave(view->distance, scale, config_.orb.n_levels);
     const double radius = 3.0 * std::pow(scale, octave);
     int best = kOrbThLow + 1, best_i = -1;
     for (int i : f.grid().in_radius(uv.x(), uv.y(), radius, std::max(0, octave - 1), octave)) {

@@ -1,14 +1,14 @@
 #include "motslam/slam/relocalizer.h"
 
 #include <cmath>
-#include <cstdint>
 #include <set>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
-#include "motslam/map/map_point.h"
 #include "motslam/features/orb_matcher.h"
+#include "motslam/map/map_point.h"
+#include "motslam/slam/projection_search.h"
 
 namespace motslam {
 
@@ -163,11 +163,12 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
   out.inliers = good;
   if (good < config_.pnp_min_inliers) return false;
   if (good < need) {
-    const int added = search_keyframe_points(frame, kf, 10.0, kOrbThHigh);
+    const int added =
+        search_by_projection(frame, kf, 10.0, kOrbThHigh, config_.camera, config_.orb);
     if (good + added >= need) {
       good = optimize_frame_pose(optimizer_, frame);
       if (good > 30 && good < need) {
-        const int more = search_keyframe_points(frame, kf, 3.0, 64);
+        const int more = search_by_projection(frame, kf, 3.0, 64, config_.camera, config_.orb);
         if (good + more >= need) good = optimize_frame_pose(optimizer_, frame);
       }
     }
@@ -183,55 +184,6 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
     }
   }
   return true;
-}
-
-int Relocalizer::search_keyframe_points(Frame& frame, const KeyFrame& kf, double radius,
-                                        int max_distance) const {
-  const Frame& ref = kf.frame();
-  std::set<long> present;
-  std::vector<std::uint8_t> taken(frame.size(), 0);
-  for (int i = 0; i < frame.size(); ++i) {
-    const auto& mp = frame.map_point(i);
-    if (usable(mp)) present.insert(mp->id());
-    if (usable(mp) || !frame.is_background(i)) taken[i] = 1;
-  }
-  const Eigen::Vector3d centre = frame.centre();
-  const double scale = config_.orb.scale_factor;
-  std::vector<ProjectionQuery> queries;
-  std::vector<cv::KeyPoint> query_kps;
-  std::vector<std::shared_ptr<MapPoint>> query_mps;
-  for (int i = 0; i < ref.size(); ++i) {
-    const auto& mp = ref.map_point(i);
-    if (!usable(mp) || present.count(mp->id())) continue;
-    const Eigen::Vector3d p_c = frame.T_cw() * mp->p_w();
-    if (p_c.z() <= 0.0) continue;
-    const Eigen::Vector2d uv = config_.camera.project(p_c);
-    if (!config_.camera.in_image(uv)) continue;
-    const double dist = (mp->p_w() - centre).norm();
-    if (dist < 0.8 * mp->min_distance() || dist > 1.2 * mp->max_distance()) continue;
-    ProjectionQuery q;
-    q.uv = uv;
-    q.predicted_octave = predict_octave(dist, mp->max_distance(), scale, config_.orb.n_levels);
-    q.radius = radius * std::pow(scale, q.predicted_octave);
-    queries.push_back(q);
-    query_kps.push_back(ref.keypoints()[i]);
-    query_mps.push_back(mp);
-  }
-  if (queries.empty()) return 0;
-  cv::Mat desc(static_cast<int>(queries.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < query_mps.size(); ++k) {
-    query_mps[k]->descriptor().copyTo(desc.row(static_cast<int>(k)));
-  }
-  ProjectionSearchParams params;
-  params.max_distance = max_distance;
-  params.ratio = 1.0;
-  params.octaves_below = 1;
-  params.octaves_above = 1;
-  auto matches =
-      match_by_projection(queries, desc, frame.grid(), frame.descriptors(), params, &taken);
-  matches = filter_by_rotation(matches, query_kps, frame.keypoints());
-  for (const auto& m : matches) frame.set_map_point(m.train, query_mps[m.query]);
-  return static_cast<int>(matches.size());
 }
 
 }  // namespace motslam

@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <map>
 #include <utility>
 
-#include "motslam/slam/local_mapper.h"
-#include "motslam/map/map_point.h"
 #include "motslam/features/orb_matcher.h"
+#include "motslam/map/map_point.h"
+#include "motslam/slam/local_mapper.h"
+#include "motslam/slam/projection_search.h"
 #include "motslam/slam/two_view_initializer.h"
 
 namespace motslam {
@@ -363,47 +363,6 @@ bool Tracker::relocalize(Frame& frame) {
   return r.success;
 }
 
-int Tracker::search_last_frame(Frame& frame, double radius) {
-  const Frame& last = *last_frame_;
-  std::vector<ProjectionQuery> queries;
-  std::vector<cv::KeyPoint> query_kps;
-  std::vector<std::shared_ptr<MapPoint>> query_mps;
-  std::vector<int> rows;
-  for (int i = 0; i < last.size(); ++i) {
-    const auto& mp = last.map_point(i);
-    if (!usable(mp) || last.outlier(i)) continue;
-    const Eigen::Vector3d p_c = frame.T_cw() * mp->p_w();
-    if (p_c.z() <= 0.0) continue;
-    const Eigen::Vector2d uv = config_.camera.project(p_c);
-    if (!config_.camera.in_image(uv)) continue;
-    ProjectionQuery q;
-    q.uv = uv;
-    q.radius = radius * last.scale_factor(last.octave(i));
-    q.predicted_octave = last.octave(i);
-    queries.push_back(q);
-    query_kps.push_back(last.keypoints()[i]);
-    query_mps.push_back(mp);
-    rows.push_back(i);
-  }
-  if (queries.empty()) return 0;
-  cv::Mat query_desc(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < rows.size(); ++k) {
-    last.descriptors().row(rows[k]).copyTo(query_desc.row(static_cast<int>(k)));
-  }
-  // Frame to frame: no ratio test, a window of one octave either side (ORB-SLAM).
-  ProjectionSearchParams params;
-  params.ratio = 1.0;
-  params.octaves_below = 1;
-  params.octaves_above = 1;
-  std::vector<std::uint8_t> taken(frame.size(), 0);
-  for (int i = 0; i < frame.size(); ++i) taken[i] = !frame.is_background(i) ? 1 : 0;
-  auto matches =
-      match_by_projection(queries, query_desc, frame.grid(), frame.descriptors(), params, &taken);
-  matches = filter_by_rotation(matches, query_kps, frame.keypoints());
-  for (const auto& m : matches) frame.set_map_point(m.train, query_mps[m.query]);
-  return static_cast<int>(matches.size());
-}
-
 int Tracker::background_inliers(const Frame& frame) const {
   int n = 0;
   for (int i = 0; i < frame.size(); ++i) {
@@ -440,10 +399,10 @@ bool Tracker::track_motion_model(Frame& frame, const SE3& prior) {
   frame.clear_map_points();
   const double radius =
       uses_depth() ? config_.motion_search_radius : config_.motion_search_radius_mono;
-  int n = search_last_frame(frame, radius);
+  int n = search_by_projection(frame, *last_frame_, radius, config_.camera);
   if (n < config_.motion_min_matches) {
     frame.clear_map_points();
-    n = search_last_frame(frame, 2.0 * radius);
+    n = search_by_projection(frame, *last_frame_, 2.0 * radius, config_.camera);
   }
   if (n < config_.motion_min_matches) return false;
   return optimize_pose(frame) >= config_.min_pose_inliers;
@@ -526,51 +485,19 @@ void Tracker::update_local_map(const Frame& frame) {
 }
 
 int Tracker::search_local_points(Frame& frame) {
-  std::vector<std::uint8_t> taken(frame.size(), 0);
   visible_points_.clear();
   for (int i = 0; i < frame.size(); ++i) {
     const auto& mp = frame.map_point(i);
-    if (!frame.is_background(i)) taken[i] = 1;
     if (!usable(mp)) continue;
-    taken[i] = 1;
     visible_points_.push_back(mp);
     mp->last_seen_frame = search_stamp_;
   }
-  const Eigen::Vector3d centre = frame.centre();
-  const double scale = config_.orb.scale_factor;
-  std::vector<ProjectionQuery> queries;
-  std::vector<std::shared_ptr<MapPoint>> query_mps;
+  std::vector<std::shared_ptr<MapPoint>> candidates;
   for (const auto& mp : local_points_) {
-    if (mp->last_seen_frame == search_stamp_ || mp->bad()) continue;
-    // Visibility: in front, inside the image, within the scale-invariance distance range and
-    // seen at less than 60 degrees from its mean viewing direction.
-    const Eigen::Vector3d p_c = frame.T_cw() * mp->p_w();
-    if (p_c.z() <= 0.0) continue;
-    const Eigen::Vector2d uv = config_.camera.project(p_c);
-    if (!config_.camera.in_image(uv)) continue;
-    const Eigen::Vector3d ray = mp->p_w() - centre;
-    const double dist = ray.norm();
-    if (dist < 0.8 * mp->min_distance() || dist > 1.2 * mp->max_distance()) continue;
-    const double view_cos = ray.dot(mp->normal()) / dist;
-    if (view_cos < 0.5) continue;
-    visible_points_.push_back(mp);
-    ProjectionQuery q;
-    q.uv = uv;
-    q.predicted_octave = predict_octave(dist, mp->max_distance(), scale, config_.orb.n_levels);
-    q.radius = config_.local_search_radius * (view_cos > 0.998 ? 2.5 : 4.0) *
-               std::pow(scale, q.predicted_octave);
-    queries.push_back(q);
-    query_mps.push_back(mp);
+    if (mp->last_seen_frame != search_stamp_ && !mp->bad()) candidates.push_back(mp);
   }
-  if (queries.empty()) return 0;
-  cv::Mat desc(static_cast<int>(queries.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < query_mps.size(); ++k) {
-    query_mps[k]->descriptor().copyTo(desc.row(static_cast<int>(k)));
-  }
-  const auto matches = match_by_projection(queries, desc, frame.grid(), frame.descriptors(),
-                                           ProjectionSearchParams(), &taken);
-  for (const auto& m : matches) frame.set_map_point(m.train, query_mps[m.query]);
-  return static_cast<int>(matches.size());
+  return search_by_projection(frame, candidates, config_.local_search_radius, config_.camera,
+                              config_.orb, &visible_points_);
 }
 
 bool Tracker::track_local_map(Frame& frame) {

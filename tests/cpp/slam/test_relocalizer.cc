@@ -5,62 +5,32 @@
 
 #include <memory>
 
-#include <opencv2/imgproc.hpp>
-
 #include "motslam/config.h"
 #include "motslam/map/frame.h"
 #include "motslam/map/map.h"
 #include "motslam/map/map_point.h"
 #include "motslam/slam/relocalizer.h"
+#include "test_plane_scene.h"
 
 namespace motslam {
 namespace {
 
-constexpr double kDepth = 5.0;
-
-PinholeCamera camera() { return PinholeCamera(400.0, 400.0, 319.5, 239.5, 640, 480); }
-
-cv::Mat texture(int seed) {
-  cv::Mat noise(480, 640, CV_8UC1);
-  cv::RNG rng(seed);
-  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat image;
-  cv::GaussianBlur(noise, image, cv::Size(5, 5), 1.5);
-  return image;
-}
-
-// The plane z = kDepth seen from a camera moved by dx (metres, along x): the image shifts by
-// -fx * dx / kDepth pixels.
-Frame view(long id, const cv::Mat& image, double dx) {
-  static const OrbExtractor extractor(OrbConfig{1000, 1.2, 8, 20, 7});
-  cv::Mat shifted;
-  const cv::Mat A = (cv::Mat_<double>(2, 3) << 1, 0, -400.0 * dx / kDepth, 0, 1, 0);
-  cv::warpAffine(image, shifted, A, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-  const cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(kDepth));
-  return Frame(id, 0.1 * id, shifted, depth, extractor, camera(), 0.1, 80.0);
-}
+using testing::plane_keyframe;
+using testing::plane_texture;
+using testing::plane_view;
 
 Config config() {
   Config c;
-  c.camera = camera();
-  c.orb = OrbConfig{1000, 1.2, 8, 20, 7};
+  c.camera = testing::plane_camera();
+  c.orb = testing::plane_orb();
   return c;
-}
-
-std::shared_ptr<KeyFrame> plane_keyframe(Map& map, const cv::Mat& image) {
-  auto kf = map.add_keyframe(view(0, image, 0.0));
-  for (int i = 0; i < kf->frame().size(); ++i) {
-    auto mp = map.add_point(kf->frame().unproject(i), *kf, i);
-    mp->set_from_depth(true);
-  }
-  return kf;
 }
 
 TEST(Relocalizer, FindsThePoseFromAWrongStart) {
   Map map;
-  const cv::Mat image = texture(3);
+  const cv::Mat image = plane_texture(3);
   auto kf = plane_keyframe(map, image);
-  Frame f = view(1, image, 0.25);
+  Frame f = plane_view(1, image, 0.25);
   const SE3 wrong = SE3::exp((Eigen::Matrix<double, 6, 1>() << 2.0, -1.0, 3.0, 0.2, 0.1, 0.0)
                                  .finished());
   f.set_T_cw(wrong);
@@ -81,8 +51,8 @@ TEST(Relocalizer, FindsThePoseFromAWrongStart) {
 
 TEST(Relocalizer, FailsOnAnotherSceneAndLeavesTheFrame) {
   Map map;
-  auto kf = plane_keyframe(map, texture(3));
-  Frame f = view(1, texture(11), 0.0);
+  auto kf = plane_keyframe(map, plane_texture(3));
+  Frame f = plane_view(1, plane_texture(11), 0.0);
   const SE3 start = SE3::exp((Eigen::Matrix<double, 6, 1>() << 1.0, 0, 0, 0, 0, 0).finished());
   f.set_T_cw(start);
   const Relocalizer reloc(config());
@@ -95,9 +65,9 @@ TEST(Relocalizer, FailsOnAnotherSceneAndLeavesTheFrame) {
 
 TEST(Relocalizer, DepthAgreementFlagsAWrongDepth) {
   Map map;
-  const cv::Mat image = texture(3);
+  const cv::Mat image = plane_texture(3);
   auto kf = plane_keyframe(map, image);
-  Frame f = view(1, image, 0.0);
+  Frame f = plane_view(1, image, 0.0);
   for (int i = 0; i < f.size(); ++i) f.set_map_point(i, kf->frame().map_point(i));
   EXPECT_EQ(depth_agreement(f, 0.1).inconsistent, 0);
   // One metre closer along the axis: every predicted depth is 20 % short.
@@ -110,9 +80,9 @@ TEST(Relocalizer, DepthAgreementFlagsAWrongDepth) {
 
 TEST(Relocalizer, DepthAgreementCountsStaticObjectsOnlyAsBackground) {
   Map map;
-  const cv::Mat image = texture(3);
+  const cv::Mat image = plane_texture(3);
   auto kf = plane_keyframe(map, image);
-  Frame f = view(1, image, 0.0);
+  Frame f = plane_view(1, image, 0.0);
   for (int i = 0; i < f.size(); ++i) f.set_map_point(i, kf->frame().map_point(i));
   // A third of the keypoints lie on a static object (id 7), a third on a moving one (id 8).
   int on_static = 0;

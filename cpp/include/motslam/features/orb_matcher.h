@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace motslam {
@@ -113,6 +114,21 @@ std::vector<DescriptorMatch> match_by_projection(
     const KeypointGrid& grid, const cv::Mat& train_descriptors,
     const ProjectionSearchParams& params = ProjectionSearchParams(),
     const std::vector<std::uint8_t>* train_taken = nullptr);
+
+/// One query of match_by_projection, its candidates given: the nearest of `candidates`
+/// (keypoint indices of `grid`, rows of `train_descriptors`, ascending) to `descriptor` (32
+/// bytes) that passes the distance and ratio tests of `params`, the first on ties; candidates
+/// with `train_taken[j]` != 0 are skipped. Nothing when none passes. For callers that choose
+/// their candidates otherwise than by radius and octave window; sizes are not checked.
+std::optional<DescriptorMatch> best_projection_match(
+    int query, const std::uint8_t* descriptor, const std::vector<int>& candidates,
+    const KeypointGrid& grid, const cv::Mat& train_descriptors,
+    const ProjectionSearchParams& params,
+    const std::vector<std::uint8_t>* train_taken = nullptr);
+
+/// Keeps, for each train index, the match of lowest distance (the lower query on ties); the
+/// result is sorted by query.
+std::vector<DescriptorMatch> unique_by_train(std::vector<DescriptorMatch> matches);
 
 /// Settings of match_brute_force.
 struct BruteForceParams {

@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "motslam/features/orb_matcher.h"
+
 namespace motslam {
 
 class MapPoint {
@@ -42,6 +44,16 @@ class MapPoint {
     normal_ = normal;
     min_distance_ = min_d;
     max_distance_ = max_d;
+  }
+  /// ORB-SLAM's scale-invariance test: whether the point can be matched from `distance`, with
+  /// 20 % slack on either side of [min_distance, max_distance].
+  bool in_scale_range(double distance) const {
+    return !(distance < 0.8 * min_distance_ || distance > 1.2 * max_distance_);
+  }
+  /// The pyramid level the point should be found at from `distance` (ORB-SLAM's
+  /// MapPoint::PredictScale; predict_octave in orb_matcher.h).
+  int predict_octave(double distance, double scale_factor, int n_levels) const {
+    return motslam::predict_octave(distance, max_distance_, scale_factor, n_levels);
   }
 
   /// Frames where the point was predicted in view / actually matched and kept as an inlier.

@@ -67,11 +67,6 @@ class Relocalizer {
   bool try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization& out) const;
 
  private:
-  /// Projects kf's points not yet in the frame into it at frame.T_cw() and matches them to
-  /// free background keypoints within radius * scale (ORB-SLAM's SearchByProjection(F, KF)).
-  int search_keyframe_points(Frame& frame, const KeyFrame& kf, double radius,
-                             int max_distance) const;
-
   Config config_;
   PoseOptimizer optimizer_;
 };

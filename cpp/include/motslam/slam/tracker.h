@@ -104,8 +104,9 @@ class Tracker {
   /// Optimises frame.T_cw over its background associations, clears the outliers' associations
   /// and returns the number of inliers (0 when the optimiser did not run).
   int optimize_pose(Frame& frame);
-  int search_last_frame(Frame& frame, double radius);
   void update_local_map(const Frame& frame);
+  /// The local-map search: the frame's points and the local points found in view become
+  /// visible_points_ (committed by commit_counters).
   int search_local_points(Frame& frame);
   bool need_keyframe(const Frame& frame) const;
   std::shared_ptr<KeyFrame> create_keyframe(Frame& frame);
