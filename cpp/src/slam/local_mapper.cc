@@ -22,6 +22,7 @@
 #include "motslam/features/orb_matcher.h"
 #include "motslam/optimization/reprojection_error.h"
 #include "motslam/optimization/se3_manifold.h"
+#include "motslam/geometry/so3.h"
 #include "motslam/geometry/triangulation.h"
 #include "motslam/slam/projection_search.h"
 
@@ -89,12 +90,6 @@ void LocalMapper::cull_recent_points(const KeyFrame& kf) {
 
 namespace {
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
-
 // Median camera-frame depth of the keyframe's points (-1 when it has none).
 double median_depth(const KeyFrame& kf) {
   std::vector<double> z;
@@ -156,7 +151,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     // F21 maps pixels of kf to epipolar lines of kf2: x2^T F21 x1 = 0.
     const SE3 T21 = f2.T_cw() * f1.T_cw().inverse();
     const Eigen::Matrix3d R21 = T21.rotation();
-    const Eigen::Matrix3d F21 = K_inv.transpose() * skew(T21.translation()) * R21 * K_inv;
+    const Eigen::Matrix3d F21 = K_inv.transpose() * SO3::hat(T21.translation()) * R21 * K_inv;
     const Eigen::Vector3d c1_in_2 = f2.T_cw() * c1;
     // No epipole test when kf's centre lies behind kf2.
     const Eigen::Vector2d epipole =
