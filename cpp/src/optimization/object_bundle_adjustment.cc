@@ -6,6 +6,7 @@
 #include <memory>
 #include <set>
 
+#include "motslam/geometry/chi_square.h"
 #include "motslam/optimization/cost_functions.h"
 #include "motslam/optimization/object_reprojection_error.h"
 #include "motslam/optimization/pose_prior.h"
@@ -249,7 +250,7 @@ void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manif
                                            bool robust) const {
   for (const auto& o : observations_) {
     if (!o.valid) continue;
-    ceres::LossFunction* loss = robust ? new ceres::HuberLoss(std::sqrt(kChi2Mono)) : nullptr;
+    ceres::LossFunction* loss = robust ? new ceres::HuberLoss(std::sqrt(kChi2TwoDof)) : nullptr;
     problem.AddResidualBlock(cost_of(o), loss, o.camera, poses_[o.pose].params,
                              points_[o.point].params);
   }
@@ -297,7 +298,7 @@ void ObjectBundleAdjustment::classify(bool reset) {
     if (reset) o.valid = true;
     if (!o.valid) continue;
     const double chi2 = chi2_of(o);
-    if (!(chi2 <= kChi2Mono)) o.valid = false;
+    if (!(chi2 <= kChi2TwoDof)) o.valid = false;
   }
 }
 

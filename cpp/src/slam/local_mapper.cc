@@ -22,6 +22,7 @@
 #include "motslam/features/orb_matcher.h"
 #include "motslam/optimization/reprojection_error.h"
 #include "motslam/optimization/se3_manifold.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/so3.h"
 #include "motslam/geometry/triangulation.h"
 #include "motslam/slam/projection_search.h"
@@ -409,7 +410,9 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
     for (const auto& o : obs) {
       if (!o.valid) continue;
       ceres::LossFunction* loss = nullptr;
-      if (robust) loss = new ceres::HuberLoss(std::sqrt(is_stereo(o) ? kChi2Stereo : kChi2Mono));
+      if (robust) {
+        loss = new ceres::HuberLoss(std::sqrt(is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof));
+      }
       double* pose = pose_of(o.kf_id);
       double* point = point_of(o.point_id);
       problem.AddResidualBlock(cost_of(o), loss, pose, point);
@@ -445,7 +448,7 @@ void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   auto classify = [&]() {
     for (auto& o : obs) {
       o.chi2 = chi2_of(o);
-      if (!(o.chi2 <= (is_stereo(o) ? kChi2Stereo : kChi2Mono))) o.valid = false;
+      if (!(o.chi2 <= (is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof))) o.valid = false;
     }
   };
 

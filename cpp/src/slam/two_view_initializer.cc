@@ -13,14 +13,12 @@
 #include <stdexcept>
 #include <thread>
 
+#include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/triangulation.h"
 
 namespace motslam {
 namespace {
 
-constexpr double kChi2Homography = 5.991;   // 2 DoF transfer error
-constexpr double kChi2Fundamental = 3.841;  // 1 DoF point-to-line distance
-constexpr double kScoreFundamental = 5.991;  // F scores are on the H scale, as ORB-SLAM
 constexpr double kCheckParallaxCosine = 0.99998;  // ORB-SLAM's CheckRT bound
 constexpr int kRobustParallaxIndex = 50;
 constexpr int kRefitRounds = 5;  // inlier refits after RANSAC
@@ -230,7 +228,7 @@ void refine_motion(const PinholeCamera& camera, const std::vector<Eigen::Vector2
     scale.push_back(f / std::sqrt(sigma2[i]));
   }
   if (h1.size() < 8) return;
-  const double huber = std::sqrt(kChi2Fundamental);
+  const double huber = std::sqrt(kChi2OneDof);
   const auto cost = [&](const Eigen::VectorXd& r, Eigen::VectorXd* w) {
     double c = 0.0;
     w->resize(r.size());
@@ -631,18 +629,18 @@ double homography_score(const Eigen::Matrix3d& H21, const std::vector<Eigen::Vec
     // Current point into the reference image.
     const Eigen::Vector3d p1 = H12 * x2[i].homogeneous();
     const double chi1 = (p1.hnormalized() - x1[i]).squaredNorm() * inv_sigma2[i];
-    if (!(chi1 <= kChi2Homography)) {
+    if (!(chi1 <= kChi2TwoDof)) {
       in = false;
     } else {
-      score += kChi2Homography - chi1;
+      score += kChi2TwoDof - chi1;
     }
     // Reference point into the current image.
     const Eigen::Vector3d p2 = H21 * x1[i].homogeneous();
     const double chi2 = (p2.hnormalized() - x2[i]).squaredNorm() * inv_sigma2[i];
-    if (!(chi2 <= kChi2Homography)) {
+    if (!(chi2 <= kChi2TwoDof)) {
       in = false;
     } else {
-      score += kChi2Homography - chi2;
+      score += kChi2TwoDof - chi2;
     }
     if (inliers != nullptr) (*inliers)[i] = in ? 1 : 0;
   }
@@ -655,6 +653,8 @@ double fundamental_score(const Eigen::Matrix3d& F21, const std::vector<Eigen::Ve
                          std::vector<std::uint8_t>* inliers) {
   const std::size_t n = x1.size();
   if (inliers != nullptr) inliers->assign(n, 0);
+  // Inliers by the 1-DoF bound, scored on the homography's 2-DoF scale so that S_H and S_F
+  // compare (ORB-SLAM).
   double score = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     bool in = true;
@@ -663,19 +663,19 @@ double fundamental_score(const Eigen::Matrix3d& F21, const std::vector<Eigen::Ve
     const Eigen::Vector3d l2 = F21 * h1;
     const double num2 = l2.dot(h2);
     const double chi2 = num2 * num2 / l2.head<2>().squaredNorm() * inv_sigma2[i];
-    if (!(chi2 <= kChi2Fundamental)) {
+    if (!(chi2 <= kChi2OneDof)) {
       in = false;
     } else {
-      score += kScoreFundamental - chi2;
+      score += kChi2TwoDof - chi2;
     }
     // Epipolar line of x2 in image 1.
     const Eigen::Vector3d l1 = F21.transpose() * h2;
     const double num1 = l1.dot(h1);
     const double chi1 = num1 * num1 / l1.head<2>().squaredNorm() * inv_sigma2[i];
-    if (!(chi1 <= kChi2Fundamental)) {
+    if (!(chi1 <= kChi2OneDof)) {
       in = false;
     } else {
-      score += kScoreFundamental - chi1;
+      score += kChi2TwoDof - chi1;
     }
     if (inliers != nullptr) (*inliers)[i] = in ? 1 : 0;
   }

@@ -284,7 +284,7 @@ ObjectBAErrors run_two_keyframe_object_ba(double px_noise, unsigned seed) {
     problem.AddParameterBlock(x, 7, new SE3Manifold);
   }
   problem.SetParameterBlockConstant(x_cw1.data());
-  const double huber = std::sqrt(kChi2Mono);
+  const double huber = std::sqrt(kChi2TwoDof);
   const SE3 T_cws[2] = {T_cw1, T_cw2};
   double* x_cws[2] = {x_cw1.data(), x_cw2.data()};
   double* x_wos[2] = {x_wo1.data(), x_wo2.data()};

@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "motslam/geometry/camera.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/se3.h"
 
 namespace motslam {
@@ -20,8 +21,6 @@ namespace motslam {
 /// ORB-SLAM's bound on the cosine of the angle between the two viewing rays of a new background
 /// point (about 1.15 degrees): rays more parallel than this are not triangulated.
 constexpr double kMaxParallaxCosine = 0.9998;
-/// Chi-square quantile at 95 % for 2 degrees of freedom (reprojection of one observation).
-constexpr double kChi2TwoDof = 5.991;
 /// ORB-SLAM's scale-consistency slack: the distance ratio may differ from the octave-scale ratio
 /// by this factor times the pyramid scale factor (1.5 * 1.2 by default).
 constexpr double kScaleConsistencySlack = 1.5;

@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "motslam/geometry/camera.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/so3.h"
 
 namespace motslam {
@@ -24,9 +25,6 @@ namespace motslam {
 /// Points closer to the camera than this (z in metres, camera frame) make a reprojection
 /// residual fail to evaluate (Ceres then rejects the step).
 inline constexpr double kMinReprojectionDepth = 1e-6;
-
-/// ORB-SLAM's chi-square threshold at 95 % for 2 degrees of freedom (pixel residuals).
-inline constexpr double kChi2Mono = 5.991;
 
 /// Information weight 1 / sigma^2 of a keypoint found at pyramid level `octave`, with
 /// sigma = scale_factor^octave pixels (ORB-SLAM's mvInvLevelSigma2). Throws

@@ -5,7 +5,7 @@
 //   e = inv_sigma * ([u, v, u - bf / d] - [u', v', u' - bf / z']),  (u', v') = pi(K T_cw p_w),
 // z' the point's depth in the camera. The third component keeps the depth measurement in the
 // bundle adjustment (monocular residuals alone let the scale of new points drift). Its
-// chi-square threshold is kChi2Stereo.
+// chi-square threshold is kChi2ThreeDof (chi_square.h).
 
 #include <ceres/ceres.h>
 
@@ -13,12 +13,10 @@
 #include <Eigen/Geometry>
 
 #include "motslam/geometry/camera.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/optimization/cost_functions.h"
 
 namespace motslam {
-
-/// ORB-SLAM's chi-square threshold at 95 % for 3 degrees of freedom.
-inline constexpr double kChi2Stereo = 7.815;
 
 /// e over (T_cw: 7, p_w: 3), automatically differentiated.
 struct DepthReprojectionError {

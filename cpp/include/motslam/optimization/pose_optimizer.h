@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 
 #include "motslam/geometry/camera.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/optimization/cost_functions.h"
 #include "motslam/geometry/se3.h"
 
@@ -33,7 +34,7 @@ struct PoseCorrespondence {
 struct PoseOptimizerOptions {
   int passes = 4;                ///< ORB-SLAM: 4
   int iterations_per_pass = 10;  ///< Levenberg-Marquardt iterations per pass (ORB-SLAM: 10)
-  double chi2_threshold = kChi2Mono;
+  double chi2_threshold = kChi2TwoDof;
   double huber_delta = 2.447651937;  ///< sqrt(5.991): Huber on the chi-square above 5.991
   int robust_passes = 3;             ///< passes with the Huber loss (ORB-SLAM: all but the last)
   bool reset_each_pass = true;       ///< restart every pass from the initial pose (ORB-SLAM)

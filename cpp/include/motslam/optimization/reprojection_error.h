@@ -4,7 +4,7 @@
 //   e_bg = inv_sigma * (z - pi(K T_cw p_w)),
 // with inv_sigma = 1 / sigma of the keypoint's pyramid level (sqrt of octave_inv_sigma2), so
 // |e_bg|^2 is ORB-SLAM's chi-square e^T (I / sigma^2) e. A robust loss is the caller's choice,
-// e.g. new ceres::HuberLoss(std::sqrt(kChi2Mono)). Conventions: cost_functions.h.
+// e.g. new ceres::HuberLoss(std::sqrt(kChi2TwoDof)). Conventions: cost_functions.h.
 
 #include <ceres/ceres.h>
 
