@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "bindings.h"
+#include "motslam/features/orb_extractor.h"
 #include "motslam/optimization/cost_functions.h"
 #include "motslam/optimization/pose_optimizer.h"
 #include "numpy_views.h"

@@ -12,6 +12,14 @@
 
 namespace motslam {
 
+double octave_inv_sigma2(int octave, double scale_factor) {
+  if (octave < 0) throw std::invalid_argument("octave_inv_sigma2: octave must be >= 0");
+  if (!(scale_factor >= 1.0) || !std::isfinite(scale_factor)) {
+    throw std::invalid_argument("octave_inv_sigma2: scale_factor must be finite and >= 1");
+  }
+  return 1.0 / std::pow(scale_factor, 2.0 * octave);
+}
+
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;

@@ -4,8 +4,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "motslam/optimization/cost_functions.h"
-
 namespace motslam {
 
 namespace {

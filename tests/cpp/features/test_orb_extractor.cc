@@ -468,5 +468,13 @@ TEST(OrbExtractor, SmallAndInvalidInput) {
   EXPECT_THROW(OrbExtractor{bad}, std::invalid_argument);
 }
 
+TEST(OrbExtractor, OctaveInvSigma2) {
+  EXPECT_DOUBLE_EQ(octave_inv_sigma2(0), 1.0);
+  EXPECT_NEAR(octave_inv_sigma2(1), 1.0 / 1.44, 1e-15);
+  EXPECT_NEAR(octave_inv_sigma2(7, 1.2), std::pow(1.2, -14.0), 1e-15);
+  EXPECT_THROW(octave_inv_sigma2(-1), std::invalid_argument);
+  EXPECT_THROW(octave_inv_sigma2(0, 0.5), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace motslam

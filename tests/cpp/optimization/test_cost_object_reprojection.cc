@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cost_function_check.h"
+#include "motslam/features/orb_extractor.h"
 #include "motslam/optimization/object_reprojection_error.h"
 
 namespace motslam {

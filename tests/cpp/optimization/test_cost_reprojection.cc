@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cost_function_check.h"
+#include "motslam/features/orb_extractor.h"
 #include "motslam/optimization/reprojection_error.h"
 
 namespace motslam {
@@ -167,14 +168,6 @@ TEST(ReprojectionError, AnalyticEqualsAutoDiff) {
   const double t_analytic = time(true), t_auto = time(false);
   std::printf("[timing] ReprojectionError Evaluate with Jacobians: analytic %.0f ns, autodiff %.0f ns\n",
               t_analytic, t_auto);
-}
-
-TEST(CostFunctions, OctaveInvSigma2) {
-  EXPECT_DOUBLE_EQ(octave_inv_sigma2(0), 1.0);
-  EXPECT_NEAR(octave_inv_sigma2(1), 1.0 / 1.44, 1e-15);
-  EXPECT_NEAR(octave_inv_sigma2(7, 1.2), std::pow(1.2, -14.0), 1e-15);
-  EXPECT_THROW(octave_inv_sigma2(-1), std::invalid_argument);
-  EXPECT_THROW(octave_inv_sigma2(0, 0.5), std::invalid_argument);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 
 #include <ceres/ceres.h>
 
+#include "motslam/features/orb_extractor.h"
 #include "motslam/optimization/object_reprojection_error.h"
 #include "motslam/optimization/pose_optimizer.h"
 #include "motslam/optimization/reprojection_error.h"

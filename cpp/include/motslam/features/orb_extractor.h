@@ -20,6 +20,11 @@ struct OrbConfig {
   int min_fast = 7;           ///< FAST threshold of a cell where ini_fast finds nothing
 };
 
+/// Information weight 1 / sigma^2 of a keypoint found at pyramid level `octave`, with
+/// sigma = scale_factor^octave pixels (ORB-SLAM's mvInvLevelSigma2). Throws
+/// std::invalid_argument unless octave >= 0 and scale_factor >= 1.
+double octave_inv_sigma2(int octave, double scale_factor = 1.2);
+
 /// Keypoints and their descriptors, level by level. keypoints[i]:
 ///  - .pt in level-0 pixels (u right, v down, centre of the top-left pixel at (0, 0)), mapped
 ///    from its level by level_to_image (exact for the bilinear pyramid; ORB-SLAM's

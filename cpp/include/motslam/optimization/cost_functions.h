@@ -26,11 +26,6 @@ namespace motslam {
 /// residual fail to evaluate (Ceres then rejects the step).
 inline constexpr double kMinReprojectionDepth = 1e-6;
 
-/// Information weight 1 / sigma^2 of a keypoint found at pyramid level `octave`, with
-/// sigma = scale_factor^octave pixels (ORB-SLAM's mvInvLevelSigma2). Throws
-/// std::invalid_argument unless octave >= 0 and scale_factor >= 1.
-double octave_inv_sigma2(int octave, double scale_factor = 1.2);
-
 /// Writes the ambient Jacobian (Rows x 7, row-major, Ceres' layout) of a residual whose Jacobian
 /// with respect to the SE3Manifold tangent [v, omega] at pose `x` (7 ambient doubles) is
 /// `J_tangent` (Rows x 6).
