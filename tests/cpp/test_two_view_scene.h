@@ -11,6 +11,7 @@
 
 #include "motslam/geometry/camera.h"
 #include "motslam/geometry/se3.h"
+#include "motslam/geometry/so3.h"
 
 namespace motslam::testing {
 
@@ -57,6 +58,25 @@ inline TwoViewScene make_scene(const PinholeCamera& camera, const SE3& T_cw,
     scene.outlier.push_back(out);
   }
   return scene;
+}
+
+/// The camera of the two-view tests (640 x 480, f = 500 px).
+inline PinholeCamera two_view_camera() {
+  return PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480);
+}
+
+/// A general 3D scene, 6 m deep, seen before and after a 1 m sideways/forward step with a
+/// few degrees of rotation.
+inline SE3 general_motion() {
+  return SE3(SO3::exp(Eigen::Vector3d(0.02, -0.04, 0.01)), Eigen::Vector3d(-0.9, 0.05, -0.4));
+}
+
+/// A tilted plane at about 6 m, seen after a 1 m sideways step by a camera that turns towards
+/// it, so the overlap covers both sides of the image. (With the overlap on one side only, the
+/// second physically valid motion of the homography keeps most points in front of both cameras
+/// and ORB-SLAM's clear-winner test rightly refuses to choose.)
+inline SE3 planar_motion() {
+  return SE3(SO3::exp(Eigen::Vector3d(-0.01, -0.16, 0.02)), Eigen::Vector3d(-1.0, 0.1, 0.0));
 }
 
 /// n points uniform in the box [x0, x1] x [y0, y1] x [z0, z1] (reference frame).

@@ -1,5 +1,5 @@
 // Two-view initialisation on synthetic scenes with known motion: model selection, motion and
-// structure accuracy, failure reasons, the decompositions and determinism.
+// structure accuracy, failure reasons and determinism (the kernels: test_two_view_geometry).
 
 #include <gtest/gtest.h>
 
@@ -16,40 +16,30 @@ namespace motslam {
 namespace {
 
 using testing::direction_error_deg;
+using testing::general_motion;
 using testing::make_scene;
+using testing::planar_motion;
 using testing::random_box;
 using testing::rotation_error_deg;
+using testing::two_view_camera;
 using testing::TwoViewScene;
 
-PinholeCamera test_camera() { return PinholeCamera(500.0, 500.0, 320.0, 240.0, 640, 480); }
 
 // Pixel noise per image: 1 px on the difference of a match's two pixels, what ORB-SLAM's
 // sigma = 1 models (its transfer and epipolar errors compare the two pixels of a match).
 constexpr double kNoisePx = 0.70710678118654752;
 
-// A general 3D scene, 6 m deep, seen before and after a 1 m sideways/forward step with a
-// few degrees of rotation.
-SE3 general_motion() {
-  return SE3(SO3::exp(Eigen::Vector3d(0.02, -0.04, 0.01)), Eigen::Vector3d(-0.9, 0.05, -0.4));
-}
 
 TwoViewScene general_scene(double outliers, unsigned seed) {
   const auto pts = random_box(500, {-4.0, -3.0, 4.0}, {4.0, 3.0, 10.0}, seed);
-  return make_scene(test_camera(), general_motion(), pts, kNoisePx, outliers, seed + 1);
+  return make_scene(two_view_camera(), general_motion(), pts, kNoisePx, outliers, seed + 1);
 }
 
-// A tilted plane at about 6 m, seen after a 1 m sideways step by a camera that turns towards
-// it, so the overlap covers both sides of the image. (With the overlap on one side only, the
-// second physically valid motion of the homography keeps most points in front of both cameras
-// and ORB-SLAM's clear-winner test rightly refuses to choose.)
-SE3 planar_motion() {
-  return SE3(SO3::exp(Eigen::Vector3d(-0.01, -0.16, 0.02)), Eigen::Vector3d(-1.0, 0.1, 0.0));
-}
 
 TwoViewScene planar_scene(double outliers, unsigned seed) {
   auto pts = random_box(500, {-5.0, -4.0, 0.0}, {5.0, 4.0, 0.0}, seed);
   for (auto& p : pts) p.z() = 6.0 + 0.4 * p.x() - 0.3 * p.y();
-  return make_scene(test_camera(), planar_motion(), pts, kNoisePx, outliers, seed + 1);
+  return make_scene(two_view_camera(), planar_motion(), pts, kNoisePx, outliers, seed + 1);
 }
 
 // Median and 90th percentile of |s * p_est - p_true| / |p_true| over the triangulated points,
@@ -69,7 +59,7 @@ void structure_errors(const TwoViewResult& r, const TwoViewScene& scene, const S
 }
 
 TEST(TwoViewInitializer, GeneralSceneSelectsFundamentalAndRecoversMotion) {
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   const SE3 T_true = general_motion();
   double worst_rot = 0.0, worst_dir = 0.0;
   for (unsigned seed = 1; seed <= 3; ++seed) {
@@ -106,7 +96,7 @@ TEST(TwoViewInitializer, GeneralSceneSelectsFundamentalAndRecoversMotion) {
 }
 
 TEST(TwoViewInitializer, PlanarSceneSelectsHomographyAndRecoversMotion) {
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   const SE3 T_true = planar_motion();
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const TwoViewScene scene = planar_scene(0.10, 100 * seed);
@@ -132,7 +122,7 @@ TEST(TwoViewInitializer, RefinementImprovesOnTheMinimalSetEstimate) {
   // ORB-SLAM's plain output (best 8-point model, no refit, no Sampson polish) against ours.
   TwoViewParams plain;
   plain.refine = false;
-  const TwoViewInitializer refined_init(test_camera()), plain_init(test_camera(), plain);
+  const TwoViewInitializer refined_init(two_view_camera()), plain_init(two_view_camera(), plain);
   const SE3 T_true = general_motion();
   double sum_refined = 0.0, sum_plain = 0.0;
   int n_plain = 0;
@@ -159,7 +149,7 @@ TEST(TwoViewInitializer, RefinementImprovesOnTheMinimalSetEstimate) {
 }
 
 TEST(TwoViewInitializer, MedianDepthIsNormalisedToOne) {
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   const TwoViewScene scene = general_scene(0.0, 7);
   const TwoViewResult r = init.initialize(scene.uv_ref, scene.uv_cur);
   ASSERT_TRUE(r.ok()) << r.message;
@@ -184,10 +174,10 @@ TEST(TwoViewInitializer, MedianDepthIsNormalisedToOne) {
 }
 
 TEST(TwoViewInitializer, PureRotationFailsForLowParallax) {
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   const SE3 T_rot(SO3::exp(Eigen::Vector3d(0.01, 0.06, -0.02)), Eigen::Vector3d::Zero());
   const auto pts = random_box(500, {-4.0, -3.0, 4.0}, {4.0, 3.0, 10.0}, 3);
-  const TwoViewScene scene = make_scene(test_camera(), T_rot, pts, kNoisePx, 0.10, 4);
+  const TwoViewScene scene = make_scene(two_view_camera(), T_rot, pts, kNoisePx, 0.10, 4);
   const TwoViewResult r = init.initialize(scene.uv_ref, scene.uv_cur);
   EXPECT_FALSE(r.ok());
   EXPECT_NE(r.model, TwoViewModel::kNone) << r.message;
@@ -197,7 +187,7 @@ TEST(TwoViewInitializer, PureRotationFailsForLowParallax) {
 }
 
 TEST(TwoViewInitializer, TooFewMatchesFails) {
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   TwoViewScene scene = general_scene(0.0, 5);
   scene.uv_ref.resize(60);
   scene.uv_cur.resize(60);
@@ -209,7 +199,7 @@ TEST(TwoViewInitializer, TooFewMatchesFails) {
   TwoViewParams params;
   params.min_matches = 50;
   params.min_triangulated = 30;
-  const TwoViewResult r2 = TwoViewInitializer(test_camera(), params)
+  const TwoViewResult r2 = TwoViewInitializer(two_view_camera(), params)
                                .initialize(scene.uv_ref, scene.uv_cur);
   EXPECT_TRUE(r2.ok()) << r2.message;
 }
@@ -219,7 +209,7 @@ TEST(TwoViewInitializer, TooFewGoodPointsFails) {
   // stays high, yet with min_triangulated above the inlier count nothing is accepted.
   TwoViewParams params;
   params.min_triangulated = 400;
-  const TwoViewInitializer init(test_camera(), params);
+  const TwoViewInitializer init(two_view_camera(), params);
   const TwoViewScene scene = general_scene(0.45, 9);
   const TwoViewResult r = init.initialize(scene.uv_ref, scene.uv_cur);
   EXPECT_EQ(r.status, TwoViewStatus::kTooFewTriangulated) << r.message;
@@ -229,10 +219,11 @@ TEST(TwoViewInitializer, DeterministicAndParallelMatchesSerial) {
   const TwoViewScene scene = general_scene(0.10, 21);
   TwoViewParams serial;
   serial.parallel = false;
-  const TwoViewResult a = TwoViewInitializer(test_camera()).initialize(scene.uv_ref, scene.uv_cur);
-  const TwoViewResult b = TwoViewInitializer(test_camera()).initialize(scene.uv_ref, scene.uv_cur);
+  const TwoViewInitializer init(two_view_camera());
+  const TwoViewResult a = init.initialize(scene.uv_ref, scene.uv_cur);
+  const TwoViewResult b = init.initialize(scene.uv_ref, scene.uv_cur);
   const TwoViewResult c =
-      TwoViewInitializer(test_camera(), serial).initialize(scene.uv_ref, scene.uv_cur);
+      TwoViewInitializer(two_view_camera(), serial).initialize(scene.uv_ref, scene.uv_cur);
   ASSERT_TRUE(a.ok());
   for (const TwoViewResult* o : {&b, &c}) {
     EXPECT_EQ(o->status, a.status);
@@ -245,7 +236,7 @@ TEST(TwoViewInitializer, DeterministicAndParallelMatchesSerial) {
   TwoViewParams other;
   other.seed = 99;
   const TwoViewResult d =
-      TwoViewInitializer(test_camera(), other).initialize(scene.uv_ref, scene.uv_cur);
+      TwoViewInitializer(two_view_camera(), other).initialize(scene.uv_ref, scene.uv_cur);
   EXPECT_NE(d.score_f, a.score_f);
 }
 
@@ -263,7 +254,7 @@ TEST(TwoViewInitializer, KeypointOverloadMatchesPixelOverload) {
   std::vector<cv::KeyPoint> cur_rev(cur.rbegin(), cur.rend());
   const int n = static_cast<int>(ref.size());
   for (int i = 0; i < n; ++i) matches.push_back({i, n - 1 - i, 0});
-  const TwoViewInitializer init(test_camera());
+  const TwoViewInitializer init(two_view_camera());
   std::vector<Eigen::Vector2d> uv_ref, uv_cur;
   for (int i = 0; i < n; ++i) {
     uv_ref.emplace_back(ref[i].pt.x, ref[i].pt.y);
@@ -286,112 +277,20 @@ TEST(TwoViewInitializer, KeypointOverloadMatchesPixelOverload) {
 TEST(TwoViewInitializer, RejectsBadArguments) {
   TwoViewParams p;
   p.max_iterations = 0;
-  EXPECT_THROW(TwoViewInitializer(test_camera(), p), std::invalid_argument);
+  EXPECT_THROW(TwoViewInitializer(two_view_camera(), p), std::invalid_argument);
   p = TwoViewParams();
   p.min_matches = 7;
-  EXPECT_THROW(TwoViewInitializer(test_camera(), p), std::invalid_argument);
+  EXPECT_THROW(TwoViewInitializer(two_view_camera(), p), std::invalid_argument);
   p = TwoViewParams();
   p.sigma = 0.0;
-  EXPECT_THROW(TwoViewInitializer(test_camera(), p), std::invalid_argument);
-  const TwoViewInitializer init(test_camera());
+  EXPECT_THROW(TwoViewInitializer(two_view_camera(), p), std::invalid_argument);
+  const TwoViewInitializer init(two_view_camera());
   const std::vector<Eigen::Vector2d> a(120, Eigen::Vector2d::Zero()), b(119);
   EXPECT_THROW(init.initialize(a, b), std::invalid_argument);
   EXPECT_THROW(init.initialize(a, a, std::vector<double>(3, 1.0)), std::invalid_argument);
 }
 
-// ---- the pieces ----
-
-TEST(TwoViewPieces, HomographyDltIsExactOnNoiselessPoints) {
-  Eigen::Matrix3d H;
-  H << 1.1, 0.05, 3.0, -0.02, 0.95, -2.0, 1e-4, -2e-4, 1.0;
-  std::vector<Eigen::Vector2d> x1, x2;
-  for (int i = 0; i < 8; ++i) {
-    x1.emplace_back(37.0 * i, 100.0 + 13.0 * (i * i % 7));
-    x2.push_back((H * x1.back().homogeneous()).hnormalized());
-  }
-  std::vector<Eigen::Vector2d> n1, n2;
-  const Eigen::Matrix3d T1 = two_view::hartley_normalisation(x1, &n1);
-  const Eigen::Matrix3d T2 = two_view::hartley_normalisation(x2, &n2);
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  double dist = 0.0;
-  for (const auto& p : n1) mean += p / 8.0;
-  for (const auto& p : n1) dist += p.norm() / 8.0;
-  EXPECT_LT(mean.norm(), 1e-12);
-  EXPECT_NEAR(dist, std::sqrt(2.0), 1e-12);
-  Eigen::Matrix3d H_est = T2.inverse() * two_view::homography_dlt(n1, n2) * T1;
-  H_est /= H_est(2, 2);
-  EXPECT_LT((H_est - H).norm(), 1e-8);
-  const std::vector<double> inv_s2(8, 1.0);
-  std::vector<std::uint8_t> in;
-  EXPECT_NEAR(two_view::homography_score(H, x1, x2, inv_s2, &in), 8 * 2 * 5.991, 1e-6);
-  EXPECT_EQ(std::count(in.begin(), in.end(), 1), 8);
-}
-
-TEST(TwoViewPieces, FundamentalDltSatisfiesEpipolarConstraint) {
-  const PinholeCamera cam = test_camera();
-  const auto pts = random_box(40, {-3, -2, 4}, {3, 2, 9}, 77);
-  TwoViewScene s = make_scene(cam, general_motion(), pts, 0.0, 0.0, 1);
-  ASSERT_GE(s.uv_ref.size(), 8u);
-  s.uv_ref.resize(8);
-  s.uv_cur.resize(8);
-  std::vector<Eigen::Vector2d> n1, n2;
-  const Eigen::Matrix3d T1 = two_view::hartley_normalisation(s.uv_ref, &n1);
-  const Eigen::Matrix3d T2 = two_view::hartley_normalisation(s.uv_cur, &n2);
-  const Eigen::Matrix3d F = T2.transpose() * two_view::fundamental_dlt(n1, n2) * T1;
-  EXPECT_LT(std::abs(F.determinant()) / std::pow(F.norm(), 3), 1e-10);
-  // Against the true F = K^-T [t]x R K^-1.
-  const Eigen::Matrix3d K_inv = cam.K().inverse();
-  const SE3 T = general_motion();
-  Eigen::Matrix3d F_true = K_inv.transpose() * SO3::hat(T.translation()) * T.rotation() * K_inv;
-  F_true /= F_true.norm();
-  Eigen::Matrix3d F_n = F / F.norm();
-  if (F_n.cwiseProduct(F_true).sum() < 0) F_n = -F_n;
-  EXPECT_LT((F_n - F_true).norm(), 1e-6);
-}
-
-TEST(TwoViewPieces, HomographyDecompositionContainsTrueMotion) {
-  const SE3 T = planar_motion();
-  const Eigen::Vector3d n(-0.4, 0.3, 1.0);  // plane n.p = d in the reference frame
-  const double d = 6.0;
-  const Eigen::Matrix3d A = 2.5 * (T.rotation() + T.translation() * n.transpose() / d);
-  std::vector<two_view::MotionHypothesis> hyps;
-  ASSERT_TRUE(two_view::decompose_homography(A, &hyps));
-  ASSERT_EQ(hyps.size(), 8u);
-  // Each rotation comes with both signs of t; exactly one hypothesis is the true motion.
-  int found = 0;
-  for (const auto& h : hyps) {
-    EXPECT_NEAR(h.R.determinant(), 1.0, 1e-9);
-    EXPECT_LT((h.R.transpose() * h.R - Eigen::Matrix3d::Identity()).norm(), 1e-9);
-    EXPECT_NEAR(h.t.norm(), 1.0, 1e-9);
-    EXPECT_GT(h.n.z(), 0.0);
-    if (rotation_error_deg(h.R, T.rotation()) < 1e-4 &&
-        direction_error_deg(h.t, T.translation()) < 1e-4) {
-      ++found;
-      EXPECT_LT(direction_error_deg(h.n, n), 1e-4);
-    }
-  }
-  EXPECT_EQ(found, 1);
-  // A pure rotation has three equal singular values.
-  EXPECT_FALSE(two_view::decompose_homography(T.rotation(), &hyps));
-  EXPECT_TRUE(hyps.empty());
-}
-
-TEST(TwoViewPieces, EssentialDecompositionContainsTrueMotion) {
-  const SE3 T = general_motion();
-  const Eigen::Matrix3d E = -3.0 * SO3::hat(T.translation()) * T.rotation();
-  const auto hyps = two_view::decompose_essential(E);
-  int found = 0;
-  for (const auto& h : hyps) {
-    EXPECT_NEAR(h.R.determinant(), 1.0, 1e-9);
-    if (rotation_error_deg(h.R, T.rotation()) < 1e-6 &&
-        direction_error_deg(h.t, T.translation()) < 1e-6) {
-      ++found;
-    }
-  }
-  EXPECT_EQ(found, 1);
-}
-
-TEST(TwoViewPieces, StatusNames) {
+TEST(TwoViewInitializer, StatusNames) {
   EXPECT_STREQ(to_string(TwoViewStatus::kLowParallax), "low parallax");
   EXPECT_STREQ(to_string(TwoViewModel::kFundamental), "fundamental");
 }

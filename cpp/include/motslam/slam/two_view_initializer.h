@@ -18,14 +18,14 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "motslam/geometry/camera.h"
 #include "motslam/features/orb_matcher.h"
+#include "motslam/geometry/camera.h"
 #include "motslam/geometry/se3.h"
+#include "motslam/geometry/two_view_geometry.h"
 
 namespace motslam {
 
@@ -136,53 +136,4 @@ class TwoViewInitializer {
   TwoViewParams params_;
 };
 
-// The pieces, exposed for tests and for callers that need one of them.
-namespace two_view {
-
-/// One motion hypothesis: p_cur = R p_ref + t (|t| = 1), and for a homography the plane normal
-/// n in the reference frame (zero for an essential-matrix hypothesis).
-struct MotionHypothesis {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  Eigen::Vector3d n = Eigen::Vector3d::Zero();
-};
-
-/// Hartley normalisation: T moves the points' centroid to the origin and scales their mean
-/// distance from it to sqrt(2). Writes the normalised points to *normalised (if not null).
-Eigen::Matrix3d hartley_normalisation(const std::vector<Eigen::Vector2d>& points,
-                                      std::vector<Eigen::Vector2d>* normalised);
-
-/// DLT homography (x2 ~ H x1) from >= 4 correspondences, via SVD; no normalisation inside.
-Eigen::Matrix3d homography_dlt(const std::vector<Eigen::Vector2d>& x1,
-                               const std::vector<Eigen::Vector2d>& x2);
-
-/// Eight-point fundamental matrix (x2^T F x1 = 0) from >= 8 correspondences, via SVD, with rank 2
-/// enforced; no normalisation inside.
-Eigen::Matrix3d fundamental_dlt(const std::vector<Eigen::Vector2d>& x1,
-                                const std::vector<Eigen::Vector2d>& x2);
-
-/// ORB-SLAM's homography score: for each match the transfer errors |x1 - H^-1 x2|^2 and
-/// |x2 - H x1|^2, divided by its variance (inv_sigma2[i]), each adds (5.991 - chi2) when under
-/// 5.991; a match is an inlier when both are. H21: x2 ~ H21 x1.
-double homography_score(const Eigen::Matrix3d& H21, const std::vector<Eigen::Vector2d>& x1,
-                        const std::vector<Eigen::Vector2d>& x2,
-                        const std::vector<double>& inv_sigma2, std::vector<std::uint8_t>* inliers);
-
-/// ORB-SLAM's fundamental score: squared distances of x2 to the epipolar line F21 x1 and of x1
-/// to x2^T F21, divided by the variance; a match is an inlier when both are under 3.841 and
-/// each adds (5.991 - chi2).
-double fundamental_score(const Eigen::Matrix3d& F21, const std::vector<Eigen::Vector2d>& x1,
-                         const std::vector<Eigen::Vector2d>& x2,
-                         const std::vector<double>& inv_sigma2,
-                         std::vector<std::uint8_t>* inliers);
-
-/// Faugeras' decomposition of a calibrated homography A = K^-1 H K: the 8 (R, t, n) hypotheses
-/// (4 for d' = +d2, 4 for d' = -d2), t normalised, n with n_z > 0. Returns false (and no
-/// hypotheses) when two singular values of A are equal within a relative 1e-5.
-bool decompose_homography(const Eigen::Matrix3d& A, std::vector<MotionHypothesis>* hypotheses);
-
-/// The 4 (R, t) hypotheses of an essential matrix: (R1, t), (R1, -t), (R2, t), (R2, -t).
-std::array<MotionHypothesis, 4> decompose_essential(const Eigen::Matrix3d& E);
-
-}  // namespace two_view
 }  // namespace motslam
