@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -13,18 +12,13 @@
 #include <utility>
 
 #include <Eigen/LU>
-#include <ceres/ceres.h>
 
-#include "motslam/optimization/cost_functions.h"
-#include "motslam/optimization/depth_reprojection_error.h"
-#include "motslam/map/map_point.h"
-#include "motslam/optimization/object_bundle_adjustment.h"
 #include "motslam/features/orb_matcher.h"
-#include "motslam/optimization/reprojection_error.h"
-#include "motslam/optimization/se3_manifold.h"
 #include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/so3.h"
 #include "motslam/geometry/triangulation.h"
+#include "motslam/map/map_point.h"
+#include "motslam/optimization/local_bundle_adjustment.h"
 #include "motslam/slam/projection_search.h"
 
 namespace motslam {
@@ -266,229 +260,23 @@ void LocalMapper::search_in_neighbours(KeyFrame& kf) {
   map_.update_covisibility(kf);
 }
 
-namespace {
-
-struct Observation {
-  long kf_id;
-  long point_id;
-  int index;
-  double chi2 = 0.0;
-  bool valid = true;
-};
-
-}  // namespace
-
 void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::map<long, std::shared_ptr<KeyFrame>> local = local_window(kf);
-  if (!local.count(kf.id())) return;  // kf is not in the map: nothing to refine about it
-  std::map<long, std::shared_ptr<MapPoint>> points;
-  for (const auto& [id, k] : local) {
-    const Frame& f = k->frame();
-    for (int i = 0; i < f.size(); ++i) {
-      const auto& mp = f.map_point(i);
-      if (mp && !mp->bad()) points[mp->id()] = mp;
-    }
-  }
-  // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
-  // max_fixed_keyframes_ba of them (< 0: twice the free ones), those seeing most points first
-  // (the lower id on ties); observations by the rest are left out.
-  std::map<long, int> seen_by;
-  for (const auto& [pid, mp] : points) {
-    for (const auto& [kf_id, index] : mp->observations()) {
-      if (!local.count(kf_id) && map_.keyframe(kf_id)) ++seen_by[kf_id];
-    }
-  }
-  const int max_fixed = config_.max_fixed_keyframes_ba >= 0
-                            ? config_.max_fixed_keyframes_ba
-                            : 2 * static_cast<int>(local.size());
-  std::vector<std::pair<int, long>> ring;
-  for (const auto& [id, n] : seen_by) ring.emplace_back(-n, id);
-  std::sort(ring.begin(), ring.end());
-  std::map<long, std::shared_ptr<KeyFrame>> fixed;
-  for (const auto& [n, id] : ring) {
-    if (static_cast<int>(fixed.size()) >= max_fixed) break;
-    fixed[id] = map_.keyframe(id);
-  }
-  stats_.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed.size());
-  std::vector<Observation> obs;
-  for (const auto& [pid, mp] : points) {
-    for (const auto& [kf_id, index] : mp->observations()) {
-      if (!local.count(kf_id) && !fixed.count(kf_id)) continue;
-      obs.push_back({kf_id, pid, index});
-    }
-  }
-  // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
-  // local one does.
-  const long origin = map_.keyframes().begin()->first;
-  std::set<long> constant;
-  for (const auto& [id, k] : fixed) constant.insert(id);
-  if (local.count(origin)) constant.insert(origin);
-  if (constant.empty()) constant.insert(local.begin()->first);
-  stats_.local_keyframes = static_cast<int>(local.size());
-  stats_.fixed_keyframes = static_cast<int>(constant.size());
-  stats_.local_points = static_cast<int>(points.size());
-  const bool cameras_free =
-      static_cast<int>(constant.size()) < static_cast<int>(local.size() + fixed.size());
-
-  // The object local BA's foreground part (kMotslam with an object map): F', the objects'
-  // keyframe poses and points. Camera poses it needs outside the window are constant.
-  std::unique_ptr<ObjectBundleAdjustment> fg;
-  if (objects_ && config_.mode == Mode::kMotslam && config_.object_ba) {
-    fg = std::make_unique<ObjectBundleAdjustment>(config_, map_, *objects_);
-    fg->collect(kf);
-    if (fg->empty()) fg.reset();
-  }
-  if (!cameras_free && !fg) return;
-
-  // Parameters live in two arrays in id order (camera poses, then object poses; background
-  // points, then foreground points): Ceres orders the blocks of an elimination group by
-  // address, so this keeps the solve independent of where the allocator puts them.
-  std::map<long, int> pose_slot, point_slot;
-  for (const auto* group : {&local, &fixed}) {
-    for (const auto& [id, k] : *group) pose_slot[id] = 0;
-  }
-  if (fg) {
-    for (long id : fg->camera_keyframes()) {
-      if (pose_slot.count(id)) continue;
-      pose_slot[id] = 0;
-      constant.insert(id);
-    }
-  }
-  const size_t n_cameras = pose_slot.size();
-  std::vector<double> pose_storage(7 * (n_cameras + (fg ? fg->num_pose_blocks() : 0)));
-  std::vector<double> point_storage(3 * (points.size() + (fg ? fg->num_point_blocks() : 0)));
-  {
-    int k = 0;
-    for (auto& [id, slot] : pose_slot) {
-      slot = k++;
-      SE3Manifold::to_params(map_.keyframe(id)->T_cw(), &pose_storage[7 * slot]);
-    }
-    k = 0;
-    for (const auto& [pid, mp] : points) {
-      point_slot[pid] = k;
-      Eigen::Map<Eigen::Vector3d> p(&point_storage[3 * k]);
-      p = mp->p_w();
-      ++k;
-    }
-  }
-  auto pose_of = [&](long kf_id) { return &pose_storage[7 * pose_slot.at(kf_id)]; };
-  auto point_of = [&](long pid) { return &point_storage[3 * point_slot.at(pid)]; };
-  if (fg) fg->bind(&pose_storage[7 * n_cameras], &point_storage[3 * points.size()], pose_of);
-
-  // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
-  const double bf = config_.camera.fx() * config_.virtual_baseline;
-  const bool use_depth = config_.mode != Mode::kMono && bf > 0.0;
-  auto cost_of = [&](const Observation& o) -> ceres::CostFunction* {
-    const Frame& f = map_.keyframe(o.kf_id)->frame();
-    const double inv_sigma = std::sqrt(f.inv_sigma2(o.index));
-    if (use_depth && f.has_depth(o.index)) {
-      return DepthReprojectionError::Create(config_.camera, f.uv(o.index), f.depth(o.index), bf,
-                                            inv_sigma);
-    }
-    return ReprojectionError::Create(config_.camera, f.uv(o.index), inv_sigma);
-  };
-  auto is_stereo = [&](const Observation& o) {
-    return use_depth && map_.keyframe(o.kf_id)->frame().has_depth(o.index);
-  };
-  // chi2 of an observation at the current parameters (infinity when behind the camera).
-  auto chi2_of = [&](const Observation& o) {
-    std::unique_ptr<ceres::CostFunction> cost(cost_of(o));
-    const double* params[2] = {pose_of(o.kf_id), point_of(o.point_id)};
-    double r[3] = {0.0, 0.0, 0.0};
-    if (!cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
-    return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-  };
-
-  auto solve = [&](bool robust, int iterations) {
-    ceres::Problem::Options popts;
-    popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(popts);
-    SE3Manifold manifold;
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    std::set<long> used_points, used_poses;
-    for (const auto& o : obs) {
-      if (!o.valid) continue;
-      ceres::LossFunction* loss = nullptr;
-      if (robust) {
-        loss = new ceres::HuberLoss(std::sqrt(is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof));
-      }
-      double* pose = pose_of(o.kf_id);
-      double* point = point_of(o.point_id);
-      problem.AddResidualBlock(cost_of(o), loss, pose, point);
-      if (used_poses.insert(o.kf_id).second) {
-        problem.SetManifold(pose, &manifold);
-        if (constant.count(o.kf_id)) problem.SetParameterBlockConstant(pose);
-        ordering->AddElementToGroup(pose, 1);
-      }
-      if (used_points.insert(o.point_id).second) ordering->AddElementToGroup(point, 0);
-    }
-    if (fg) {
-      fg->add_residuals(problem, &manifold, *ordering, robust);
-      for (long id : fg->camera_keyframes()) {
-        double* pose = pose_of(id);
-        if (!used_poses.insert(id).second || !problem.HasParameterBlock(pose)) continue;
-        problem.SetManifold(pose, &manifold);
-        if (constant.count(id)) problem.SetParameterBlockConstant(pose);
-        ordering->AddElementToGroup(pose, 1);
-      }
-    }
-    if (problem.NumResidualBlocks() == 0) return;
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_SCHUR;
-    options.linear_solver_ordering = ordering;
-    options.max_num_iterations = iterations;
-    options.num_threads = 1;
-    options.logging_type = ceres::SILENT;
-    options.minimizer_progress_to_stdout = false;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-  };
-
-  auto classify = [&]() {
-    for (auto& o : obs) {
-      o.chi2 = chi2_of(o);
-      if (!(o.chi2 <= (is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof))) o.valid = false;
-    }
-  };
-
-  // Observations already failing (a point behind a camera) would stop Ceres' first step
-  // (ObjectBundleAdjustment::bind did the same for the foreground ones).
-  for (auto& o : obs) o.valid = std::isfinite(chi2_of(o));
-  solve(true, config_.ba_iterations_robust);
-  classify();
-  if (fg) fg->classify(false);
-  solve(false, config_.ba_iterations_refine);
-  for (auto& o : obs) o.valid = true;
-  classify();
-  if (fg) fg->classify(true);
-
-  // Write back, then drop the observations that stayed outliers.
-  for (const auto& [id, k] : local) {
-    if (!constant.count(id)) k->set_T_cw(SE3Manifold::from_params(pose_of(id)));
-  }
-  for (const auto& [pid, mp] : points) {
-    mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(point_of(pid)));
-  }
-  for (const auto& o : obs) {
-    if (o.valid) continue;
-    auto mp = map_.point(o.point_id);
-    if (mp && !mp->bad()) {
-      map_.erase_observation(mp, o.kf_id);
-      ++stats_.ba_outliers;
-    }
-  }
-  for (const auto& [pid, mp] : points) {
-    if (!mp->bad()) map_.update_point(*mp);
-  }
-  if (fg) {
-    fg->finish();
-    const ObjectBaStats& s = fg->stats();
-    stats_.object_ba_objects = s.objects;
-    stats_.object_ba_object_poses = s.object_poses;
-    stats_.object_ba_points = s.points;
-    stats_.object_ba_observations = s.observations;
-    stats_.object_ba_outliers = s.outliers;
+  const std::optional<LocalBaResult> r =
+      motslam::local_bundle_adjustment(config_, map_, objects_, kf, local_window(kf));
+  if (!r) return;
+  stats_.local_keyframes = r->local_keyframes;
+  stats_.fixed_keyframes = r->fixed_keyframes;
+  stats_.dropped_fixed_keyframes = r->dropped_fixed_keyframes;
+  stats_.local_points = r->local_points;
+  if (!r->solved) return;
+  stats_.ba_outliers += r->outliers;
+  if (r->object) {
+    stats_.object_ba_objects = r->object->objects;
+    stats_.object_ba_object_poses = r->object->object_poses;
+    stats_.object_ba_points = r->object->points;
+    stats_.object_ba_observations = r->object->observations;
+    stats_.object_ba_outliers = r->object->outliers;
   }
   stats_.ba_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

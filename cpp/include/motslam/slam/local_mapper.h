@@ -52,12 +52,13 @@ class LocalMapper {
 
   const LocalMappingStats& last_stats() const { return stats_; }
 
-  /// The local BA alone: `kf` and its best covisible keyframes free (up to
-  /// max_local_keyframes_ba), the other keyframes observing their points fixed, as is the
-  /// map's first keyframe. Two rounds (Huber, then without the outliers and the robust loss);
-  /// observations with chi2 > 5.991 are erased after. With an object map (see the
-  /// constructor) the same Ceres problem also holds the foreground part of the object local
-  /// BA: e_fg over the objects kf observes, in the object co-visible keyframes (F').
+  /// The local BA alone (optimization/local_bundle_adjustment.h) on local_window(kf): `kf` and
+  /// its best covisible keyframes free (up to max_local_keyframes_ba), the other keyframes
+  /// observing their points fixed, as is the map's first keyframe. Two rounds (Huber, then
+  /// without the outliers and the robust loss); observations with chi2 > 5.991 are erased
+  /// after. With an object map (see the constructor) the same Ceres problem also holds the
+  /// foreground part of the object local BA: e_fg over the objects kf observes, in the object
+  /// co-visible keyframes (F'). Its counts go to last_stats().
   void local_bundle_adjustment(KeyFrame& kf);
 
  private:

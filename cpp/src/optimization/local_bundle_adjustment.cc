@@ -1,0 +1,287 @@
+#include "motslam/optimization/local_bundle_adjustment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include <ceres/ceres.h>
+
+#include "motslam/geometry/chi_square.h"
+#include "motslam/map/map_point.h"
+#include "motslam/optimization/depth_reprojection_error.h"
+#include "motslam/optimization/reprojection_error.h"
+#include "motslam/optimization/se3_manifold.h"
+
+namespace motslam {
+
+namespace {
+
+struct Observation {
+  long kf_id;
+  long point_id;
+  int index;
+  double chi2 = 0.0;
+  bool valid = true;
+};
+
+// One local BA: collect() gathers the problem from the map, bind() lays out the parameters,
+// then two solve() rounds with classify() after each, and finish() writes the result back.
+class LocalBa {
+ public:
+  LocalBa(const Config& config, Map& map, ObjectMap* objects)
+      : config_(config), map_(map), objects_(objects),
+        bf_(config.camera.fx() * config.virtual_baseline),
+        use_depth_(config.mode != Mode::kMono && bf_ > 0.0) {}
+
+  // The window's points, the fixed second ring, the observations and the gauge; false when
+  // nothing is free.
+  bool collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
+               LocalBaResult& result);
+  // Parameters live in two arrays in id order (camera poses, then object poses; background
+  // points, then foreground points): Ceres orders the blocks of an elimination group by
+  // address, so this keeps the solve independent of where the allocator puts them.
+  void bind();
+  void solve(bool robust, int iterations);
+  // Marks the observations above their chi-square bound (or failing) as not valid.
+  void classify();
+  void run(LocalBaResult& result);
+
+ private:
+  double* pose_of(long kf_id) { return &pose_storage_[7 * pose_slot_.at(kf_id)]; }
+  double* point_of(long pid) { return &point_storage_[3 * point_slot_.at(pid)]; }
+  // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
+  bool is_stereo(const Observation& o) const {
+    return use_depth_ && map_.keyframe(o.kf_id)->frame().has_depth(o.index);
+  }
+  ceres::CostFunction* cost_of(const Observation& o) const;
+  // chi2 of an observation at the current parameters (infinity when behind the camera).
+  double chi2_of(const Observation& o);
+
+  const Config& config_;
+  Map& map_;
+  ObjectMap* objects_;
+  const double bf_;
+  const bool use_depth_;
+  std::map<long, std::shared_ptr<KeyFrame>> local_, fixed_;
+  std::map<long, std::shared_ptr<MapPoint>> points_;
+  std::vector<Observation> obs_;
+  std::set<long> constant_;
+  std::unique_ptr<ObjectBundleAdjustment> fg_;
+  std::map<long, int> pose_slot_, point_slot_;
+  std::vector<double> pose_storage_, point_storage_;
+};
+
+bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
+                      LocalBaResult& result) {
+  local_ = window;
+  for (const auto& [id, k] : local_) {
+    const Frame& f = k->frame();
+    for (int i = 0; i < f.size(); ++i) {
+      const auto& mp = f.map_point(i);
+      if (mp && !mp->bad()) points_[mp->id()] = mp;
+    }
+  }
+  // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
+  // max_fixed_keyframes_ba of them (< 0: twice the free ones), those seeing most points first
+  // (the lower id on ties); observations by the rest are left out.
+  std::map<long, int> seen_by;
+  for (const auto& [pid, mp] : points_) {
+    for (const auto& [kf_id, index] : mp->observations()) {
+      if (!local_.count(kf_id) && map_.keyframe(kf_id)) ++seen_by[kf_id];
+    }
+  }
+  const int max_fixed = config_.max_fixed_keyframes_ba >= 0
+                            ? config_.max_fixed_keyframes_ba
+                            : 2 * static_cast<int>(local_.size());
+  std::vector<std::pair<int, long>> ring;
+  for (const auto& [id, n] : seen_by) ring.emplace_back(-n, id);
+  std::sort(ring.begin(), ring.end());
+  for (const auto& [n, id] : ring) {
+    if (static_cast<int>(fixed_.size()) >= max_fixed) break;
+    fixed_[id] = map_.keyframe(id);
+  }
+  result.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed_.size());
+  for (const auto& [pid, mp] : points_) {
+    for (const auto& [kf_id, index] : mp->observations()) {
+      if (!local_.count(kf_id) && !fixed_.count(kf_id)) continue;
+      obs_.push_back({kf_id, pid, index});
+    }
+  }
+  // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
+  // local one does.
+  const long origin = map_.keyframes().begin()->first;
+  for (const auto& [id, k] : fixed_) constant_.insert(id);
+  if (local_.count(origin)) constant_.insert(origin);
+  if (constant_.empty()) constant_.insert(local_.begin()->first);
+  result.local_keyframes = static_cast<int>(local_.size());
+  result.fixed_keyframes = static_cast<int>(constant_.size());
+  result.local_points = static_cast<int>(points_.size());
+  const bool cameras_free =
+      static_cast<int>(constant_.size()) < static_cast<int>(local_.size() + fixed_.size());
+
+  // The object local BA's foreground part (kMotslam with an object map): F', the objects'
+  // keyframe poses and points. Camera poses it needs outside the window are constant.
+  if (objects_ && config_.mode == Mode::kMotslam && config_.object_ba) {
+    fg_ = std::make_unique<ObjectBundleAdjustment>(config_, map_, *objects_);
+    fg_->collect(kf);
+    if (fg_->empty()) fg_.reset();
+  }
+  return cameras_free || fg_;
+}
+
+void LocalBa::bind() {
+  for (const auto* group : {&local_, &fixed_}) {
+    for (const auto& [id, k] : *group) pose_slot_[id] = 0;
+  }
+  if (fg_) {
+    for (long id : fg_->camera_keyframes()) {
+      if (pose_slot_.count(id)) continue;
+      pose_slot_[id] = 0;
+      constant_.insert(id);
+    }
+  }
+  const size_t n_cameras = pose_slot_.size();
+  pose_storage_.resize(7 * (n_cameras + (fg_ ? fg_->num_pose_blocks() : 0)));
+  point_storage_.resize(3 * (points_.size() + (fg_ ? fg_->num_point_blocks() : 0)));
+  int k = 0;
+  for (auto& [id, slot] : pose_slot_) {
+    slot = k++;
+    SE3Manifold::to_params(map_.keyframe(id)->T_cw(), &pose_storage_[7 * slot]);
+  }
+  k = 0;
+  for (const auto& [pid, mp] : points_) {
+    point_slot_[pid] = k;
+    Eigen::Map<Eigen::Vector3d> p(&point_storage_[3 * k]);
+    p = mp->p_w();
+    ++k;
+  }
+  if (fg_) {
+    fg_->bind(&pose_storage_[7 * n_cameras], &point_storage_[3 * points_.size()],
+              [this](long kf_id) { return pose_of(kf_id); });
+  }
+}
+
+ceres::CostFunction* LocalBa::cost_of(const Observation& o) const {
+  const Frame& f = map_.keyframe(o.kf_id)->frame();
+  const double inv_sigma = std::sqrt(f.inv_sigma2(o.index));
+  if (use_depth_ && f.has_depth(o.index)) {
+    return DepthReprojectionError::Create(config_.camera, f.uv(o.index), f.depth(o.index), bf_,
+                                          inv_sigma);
+  }
+  return ReprojectionError::Create(config_.camera, f.uv(o.index), inv_sigma);
+}
+
+double LocalBa::chi2_of(const Observation& o) {
+  std::unique_ptr<ceres::CostFunction> cost(cost_of(o));
+  const double* params[2] = {pose_of(o.kf_id), point_of(o.point_id)};
+  double r[3] = {0.0, 0.0, 0.0};
+  if (!cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
+  return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+}
+
+void LocalBa::solve(bool robust, int iterations) {
+  ceres::Problem::Options popts;
+  popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(popts);
+  SE3Manifold manifold;
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  std::set<long> used_points, used_poses;
+  for (const auto& o : obs_) {
+    if (!o.valid) continue;
+    ceres::LossFunction* loss = nullptr;
+    if (robust) {
+      loss = new ceres::HuberLoss(std::sqrt(is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof));
+    }
+    double* pose = pose_of(o.kf_id);
+    double* point = point_of(o.point_id);
+    problem.AddResidualBlock(cost_of(o), loss, pose, point);
+    if (used_poses.insert(o.kf_id).second) {
+      problem.SetManifold(pose, &manifold);
+      if (constant_.count(o.kf_id)) problem.SetParameterBlockConstant(pose);
+      ordering->AddElementToGroup(pose, 1);
+    }
+    if (used_points.insert(o.point_id).second) ordering->AddElementToGroup(point, 0);
+  }
+  if (fg_) {
+    fg_->add_residuals(problem, &manifold, *ordering, robust);
+    for (long id : fg_->camera_keyframes()) {
+      double* pose = pose_of(id);
+      if (!used_poses.insert(id).second || !problem.HasParameterBlock(pose)) continue;
+      problem.SetManifold(pose, &manifold);
+      if (constant_.count(id)) problem.SetParameterBlockConstant(pose);
+      ordering->AddElementToGroup(pose, 1);
+    }
+  }
+  if (problem.NumResidualBlocks() == 0) return;
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_SCHUR;
+  options.linear_solver_ordering = ordering;
+  options.max_num_iterations = iterations;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  options.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+}
+
+void LocalBa::classify() {
+  for (auto& o : obs_) {
+    o.chi2 = chi2_of(o);
+    if (!(o.chi2 <= (is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof))) o.valid = false;
+  }
+}
+
+void LocalBa::run(LocalBaResult& result) {
+  bind();
+  // Observations already failing (a point behind a camera) would stop Ceres' first step
+  // (ObjectBundleAdjustment::bind did the same for the foreground ones).
+  for (auto& o : obs_) o.valid = std::isfinite(chi2_of(o));
+  solve(true, config_.ba_iterations_robust);
+  classify();
+  if (fg_) fg_->classify(false);
+  solve(false, config_.ba_iterations_refine);
+  for (auto& o : obs_) o.valid = true;
+  classify();
+  if (fg_) fg_->classify(true);
+
+  // Write back, then drop the observations that stayed outliers.
+  for (const auto& [id, k] : local_) {
+    if (!constant_.count(id)) k->set_T_cw(SE3Manifold::from_params(pose_of(id)));
+  }
+  for (const auto& [pid, mp] : points_) {
+    mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(point_of(pid)));
+  }
+  for (const auto& o : obs_) {
+    if (o.valid) continue;
+    auto mp = map_.point(o.point_id);
+    if (mp && !mp->bad()) {
+      map_.erase_observation(mp, o.kf_id);
+      ++result.outliers;
+    }
+  }
+  for (const auto& [pid, mp] : points_) {
+    if (!mp->bad()) map_.update_point(*mp);
+  }
+  result.solved = true;
+  if (fg_) {
+    fg_->finish();
+    result.object = fg_->stats();
+  }
+}
+
+}  // namespace
+
+std::optional<LocalBaResult> local_bundle_adjustment(
+    const Config& config, Map& map, ObjectMap* objects, const KeyFrame& kf,
+    const std::map<long, std::shared_ptr<KeyFrame>>& window) {
+  if (!window.count(kf.id())) return std::nullopt;
+  LocalBaResult result;
+  LocalBa ba(config, map, objects);
+  if (ba.collect(kf, window, result)) ba.run(result);
+  return result;
+}
+
+}  // namespace motslam

@@ -1,0 +1,129 @@
+// The local bundle adjustment on three keyframes stepped along x before a textured plane, whose
+// points were disturbed: it brings them back onto the plane, keeps the gauge keyframe, and
+// erases the observations that do not fit.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "motslam/config.h"
+#include "motslam/map/map.h"
+#include "motslam/map/map_point.h"
+#include "motslam/optimization/local_bundle_adjustment.h"
+#include "motslam/slam/projection_search.h"
+#include "test_plane_scene.h"
+
+namespace motslam {
+namespace {
+
+using testing::kPlaneDepth;
+using testing::plane_camera;
+using testing::plane_keyframe;
+using testing::plane_orb;
+using testing::plane_texture;
+using testing::plane_view;
+
+SE3 pose_at(double dx) { return SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-dx, 0, 0)); }
+
+struct PlaneMap {
+  Map map;
+  std::map<long, std::shared_ptr<KeyFrame>> window;
+  std::map<long, Eigen::Vector3d> truth;  // point id -> true position
+};
+
+// Keyframes at x = 0, 0.3, 0.6 m; the first one's depth points are found in the others by
+// projection from the true poses.
+void build(PlaneMap& s) {
+  const cv::Mat image = plane_texture(3);
+  auto kf0 = plane_keyframe(s.map, image);
+  s.window[kf0->id()] = kf0;
+  for (const double dx : {0.3, 0.6}) {
+    Frame f = plane_view(static_cast<long>(s.window.size()), image, dx);
+    f.set_T_cw(pose_at(dx));
+    search_by_projection(f, *kf0, 3.0, 50, plane_camera(), plane_orb());
+    auto kf = s.map.add_keyframe(f);
+    for (int i = 0; i < kf->frame().size(); ++i) {
+      if (const auto mp = kf->frame().map_point(i)) s.map.add_observation(mp, *kf, i);
+    }
+    s.window[kf->id()] = kf;
+  }
+  for (const auto& [id, mp] : s.map.points()) {
+    s.map.update_point(*mp);
+    s.truth[id] = mp->p_w();
+  }
+  for (const auto& [id, kf] : s.window) s.map.update_covisibility(*kf);
+}
+
+double mean_point_error(const PlaneMap& s) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [id, mp] : s.map.points()) {
+    if (mp->num_observations() < 2) continue;
+    sum += (mp->p_w() - s.truth.at(id)).norm();
+    ++n;
+  }
+  return sum / n;
+}
+
+TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
+  PlaneMap s;
+  build(s);
+  const auto kf2 = s.window.rbegin()->second;
+  int seen_thrice = 0;
+  for (const auto& [id, mp] : s.map.points()) seen_thrice += mp->num_observations() == 3;
+  ASSERT_GT(seen_thrice, 200);
+  // Points off by 5 cm, the newest keyframe 2 cm off along x.
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  for (const auto& [id, mp] : s.map.points()) {
+    mp->set_p_w(mp->p_w() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+  }
+  kf2->set_T_cw(pose_at(0.62));
+  // Two of kf2's observations swapped: a point on the other's keypoint, tens of pixels away.
+  std::vector<int> held;
+  for (int i = 0; i < kf2->frame().size(); ++i) {
+    if (kf2->frame().map_point(i)) held.push_back(i);
+  }
+  const int a = held.front(), b = held.back();
+  const auto pa = kf2->frame().map_point(a), pb = kf2->frame().map_point(b);
+  ASSERT_GT((kf2->frame().uv(a) - kf2->frame().uv(b)).norm(), 50.0);
+  s.map.erase_observation(pa, kf2->id());
+  s.map.erase_observation(pb, kf2->id());
+  s.map.add_observation(pa, *kf2, b);
+  s.map.add_observation(pb, *kf2, a);
+  const double before = mean_point_error(s);
+
+  Config config;
+  config.camera = plane_camera();
+  config.orb = plane_orb();
+  const SE3 T0 = s.window.begin()->second->T_cw();
+  const std::optional<LocalBaResult> r =
+      local_bundle_adjustment(config, s.map, nullptr, *kf2, s.window);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->solved);
+  EXPECT_EQ(r->local_keyframes, 3);
+  EXPECT_EQ(r->fixed_keyframes, 1);  // the map's first keyframe, the gauge
+  EXPECT_FALSE(r->object);
+  EXPECT_EQ(s.window.begin()->second->T_cw().matrix(), T0.matrix());
+  // The swapped pair are the outliers, and only a few others fall beyond chi2 5.991.
+  EXPECT_FALSE(pa->observed_by(kf2->id()));
+  EXPECT_FALSE(pb->observed_by(kf2->id()));
+  EXPECT_GE(r->outliers, 2);
+  EXPECT_LE(r->outliers, 2 + 0.05 * seen_thrice);
+  const double after = mean_point_error(s);
+  // Measured: 8.0 cm -> 1.7 cm, the floor of keypoints placed to a pixel (1.25 cm at 5 m).
+  EXPECT_LT(after, 0.3 * before);
+  EXPECT_LT((kf2->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.002);
+  // A keyframe outside the window: nothing to do.
+  std::map<long, std::shared_ptr<KeyFrame>> without = s.window;
+  without.erase(kf2->id());
+  EXPECT_FALSE(local_bundle_adjustment(config, s.map, nullptr, *kf2, without));
+}
+
+}  // namespace
+}  // namespace motslam
