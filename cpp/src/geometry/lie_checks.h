@@ -31,6 +31,19 @@ inline void require_tol(const char* where, double tol) {
   }
 }
 
+/// The checks of a 4x4 factory (from_matrix): tol as require_tol, finite entries and a last row
+/// [0, 0, 0, 1] within tol.
+inline void require_homogeneous(const char* where, const Eigen::Matrix4d& T, double tol) {
+  require_tol(where, tol);
+  if (!T.allFinite()) {
+    throw std::invalid_argument(std::string(where) + ": T has non-finite entries");
+  }
+  const double row = (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
+  if (row > tol) {
+    throw std::invalid_argument(std::string(where) + ": last row must be [0, 0, 0, 1]");
+  }
+}
+
 /// The interpolation parameter: any finite value (0 gives a, 1 gives b).
 inline void require_interpolation_s(const char* where, double s) {
   if (!std::isfinite(s)) {

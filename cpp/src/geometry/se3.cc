@@ -62,10 +62,7 @@ SE3::Tangent SE3::log() const {
 }
 
 SE3 SE3::from_matrix(const Eigen::Matrix4d& T, double tol) {
-  lie_checks::require_tol("SE3.from_matrix", tol);
-  if (!T.allFinite()) throw std::invalid_argument("SE3.from_matrix: T has non-finite entries");
-  const double row = (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
-  if (row > tol) throw std::invalid_argument("SE3.from_matrix: last row must be [0, 0, 0, 1]");
+  lie_checks::require_homogeneous("SE3.from_matrix", T, tol);
   return SE3(SO3::from_matrix(T.topLeftCorner<3, 3>(), tol), T.topRightCorner<3, 1>());
 }
 

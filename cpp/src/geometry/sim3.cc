@@ -98,10 +98,7 @@ Sim3::Tangent Sim3::log() const {
 }
 
 Sim3 Sim3::from_matrix(const Eigen::Matrix4d& T, double tol) {
-  lie_checks::require_tol("Sim3.from_matrix", tol);
-  if (!T.allFinite()) throw std::invalid_argument("Sim3.from_matrix: T has non-finite entries");
-  const double row = (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
-  if (row > tol) throw std::invalid_argument("Sim3.from_matrix: last row must be [0, 0, 0, 1]");
+  lie_checks::require_homogeneous("Sim3.from_matrix", T, tol);
   const Eigen::Matrix3d sR = T.topLeftCorner<3, 3>();
   const double det = sR.determinant();
   if (!(det > 0.0)) {

@@ -39,6 +39,14 @@ void sampson_residuals(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
   }
 }
 
+// One transfer error of a match: within `bound` it adds (kChi2TwoDof - chi2) to *score (ORB-SLAM
+// scores H and F alike on the 2-DoF scale, so S_H and S_F compare); returns whether it was.
+bool score_error(double chi2, double bound, double* score) {
+  if (!(chi2 <= bound)) return false;
+  *score += kChi2TwoDof - chi2;
+  return true;
+}
+
 }  // namespace
 
 Eigen::Matrix3d hartley_normalisation(const std::vector<Eigen::Vector2d>& points,
@@ -120,24 +128,14 @@ double homography_score(const Eigen::Matrix3d& H21, const std::vector<Eigen::Vec
   if (inliers != nullptr) inliers->assign(n, 0);
   double score = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    bool in = true;
-    // Current point into the reference image.
+    // Current point into the reference image, then reference point into the current image.
     const Eigen::Vector3d p1 = H12 * x2[i].homogeneous();
     const double chi1 = (p1.hnormalized() - x1[i]).squaredNorm() * inv_sigma2[i];
-    if (!(chi1 <= kChi2TwoDof)) {
-      in = false;
-    } else {
-      score += kChi2TwoDof - chi1;
-    }
-    // Reference point into the current image.
+    const bool in1 = score_error(chi1, kChi2TwoDof, &score);
     const Eigen::Vector3d p2 = H21 * x1[i].homogeneous();
     const double chi2 = (p2.hnormalized() - x2[i]).squaredNorm() * inv_sigma2[i];
-    if (!(chi2 <= kChi2TwoDof)) {
-      in = false;
-    } else {
-      score += kChi2TwoDof - chi2;
-    }
-    if (inliers != nullptr) (*inliers)[i] = in ? 1 : 0;
+    const bool in2 = score_error(chi2, kChi2TwoDof, &score);
+    if (inliers != nullptr) (*inliers)[i] = in1 && in2 ? 1 : 0;
   }
   return score;
 }
@@ -148,31 +146,19 @@ double fundamental_score(const Eigen::Matrix3d& F21, const std::vector<Eigen::Ve
                          std::vector<std::uint8_t>* inliers) {
   const std::size_t n = x1.size();
   if (inliers != nullptr) inliers->assign(n, 0);
-  // Inliers by the 1-DoF bound, scored on the homography's 2-DoF scale so that S_H and S_F
-  // compare (ORB-SLAM).
   double score = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    bool in = true;
     const Eigen::Vector3d h1 = x1[i].homogeneous(), h2 = x2[i].homogeneous();
-    // Epipolar line of x1 in image 2, distance of x2 to it.
+    // Distance of x2 to the epipolar line of x1 in image 2, then of x1 to that of x2.
     const Eigen::Vector3d l2 = F21 * h1;
     const double num2 = l2.dot(h2);
     const double chi2 = num2 * num2 / l2.head<2>().squaredNorm() * inv_sigma2[i];
-    if (!(chi2 <= kChi2OneDof)) {
-      in = false;
-    } else {
-      score += kChi2TwoDof - chi2;
-    }
-    // Epipolar line of x2 in image 1.
+    const bool in2 = score_error(chi2, kChi2OneDof, &score);
     const Eigen::Vector3d l1 = F21.transpose() * h2;
     const double num1 = l1.dot(h1);
     const double chi1 = num1 * num1 / l1.head<2>().squaredNorm() * inv_sigma2[i];
-    if (!(chi1 <= kChi2OneDof)) {
-      in = false;
-    } else {
-      score += kChi2TwoDof - chi1;
-    }
-    if (inliers != nullptr) (*inliers)[i] = in ? 1 : 0;
+    const bool in1 = score_error(chi1, kChi2OneDof, &score);
+    if (inliers != nullptr) (*inliers)[i] = in1 && in2 ? 1 : 0;
   }
   return score;
 }

@@ -43,9 +43,21 @@ int KeyFrame::num_tracked_points(int min_observations) const {
   int n = 0;
   for (int i = 0; i < frame_->size(); ++i) {
     const auto& mp = frame_->map_point(i);
-    if (mp && !mp->bad() && mp->num_observations() >= min_observations) ++n;
+    if (usable(mp) && mp->num_observations() >= min_observations) ++n;
   }
   return n;
+}
+
+double KeyFrame::median_depth() const {
+  std::vector<double> z;
+  const Frame& f = frame();
+  for (int i = 0; i < f.size(); ++i) {
+    const auto& mp = f.map_point(i);
+    if (usable(mp)) z.push_back((T_cw() * mp->p_w()).z());
+  }
+  if (z.empty()) return -1.0;
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  return z[z.size() / 2];
 }
 
 }  // namespace motslam

@@ -66,7 +66,7 @@ void Map::erase_keyframe(const std::shared_ptr<KeyFrame>& kf) {
   // with them its references to the points, so that points it alone observed are freed.
   for (int i = 0; i < kf->frame().size(); ++i) {
     const auto mp = kf->frame().map_point(i);
-    if (mp && !mp->bad()) erase_observation(mp, kf->id());
+    if (usable(mp)) erase_observation(mp, kf->id());
   }
   kf->release_features();
 }
@@ -111,7 +111,7 @@ void Map::update_covisibility(KeyFrame& kf) {
   std::map<long, int> counts;
   for (int i = 0; i < kf.frame().size(); ++i) {
     const auto& mp = kf.frame().map_point(i);
-    if (!mp || mp->bad()) continue;
+    if (!usable(mp)) continue;
     for (const auto& [other, index] : mp->observations()) {
       if (other != kf.id()) ++counts[other];
     }

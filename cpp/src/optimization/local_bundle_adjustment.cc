@@ -81,7 +81,7 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
     const Frame& f = k->frame();
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if (mp && !mp->bad()) points_[mp->id()] = mp;
+      if (usable(mp)) points_[mp->id()] = mp;
     }
   }
   // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
@@ -257,7 +257,7 @@ void LocalBa::run(LocalBaResult& result) {
   for (const auto& o : obs_) {
     if (o.valid) continue;
     auto mp = map_.point(o.point_id);
-    if (mp && !mp->bad()) {
+    if (usable(mp)) {
       map_.erase_observation(mp, o.kf_id);
       ++result.outliers;
     }

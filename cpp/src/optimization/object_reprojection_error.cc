@@ -23,17 +23,11 @@ bool ObjectReprojectionError::Evaluate(double const* const* parameters, double* 
   // of the perturbed transform's source frame by R v - R hat(p) omega.
   const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
-    Eigen::Matrix<double, 2, 6> J;
-    J.leftCols<3>() = J_pw;
-    J.rightCols<3>() = -J_pw * SO3::hat(p_w);
-    lift_pose_jacobian<2>(parameters[0], J, jacobians[0]);
+    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w), jacobians[0]);
   }
   const Eigen::Matrix<double, 2, 3> J_po = J_pw * T_wo.rotation();  // d r / d p_o
   if (jacobians[1] != nullptr) {
-    Eigen::Matrix<double, 2, 6> J;
-    J.leftCols<3>() = J_po;
-    J.rightCols<3>() = -J_po * SO3::hat(p_o);
-    lift_pose_jacobian<2>(parameters[1], J, jacobians[1]);
+    lift_pose_jacobian<2>(parameters[1], pose_tangent_jacobian<2>(J_po, p_o), jacobians[1]);
   }
   if (jacobians[2] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[2]);

@@ -4,20 +4,6 @@
 
 namespace motslam {
 
-namespace {
-
-// d residual / d tangent of T_cw: J_pc [R, -R hat(p_w)].
-Eigen::Matrix<double, 2, 6> pose_tangent_jacobian(const Eigen::Matrix<double, 2, 3>& J_pc,
-                                                  const Eigen::Matrix3d& R,
-                                                  const Eigen::Vector3d& p_w) {
-  Eigen::Matrix<double, 2, 6> J;
-  J.leftCols<3>() = J_pc * R;
-  J.rightCols<3>() = -J.leftCols<3>() * SO3::hat(p_w);
-  return J;
-}
-
-}  // namespace
-
 bool ReprojectionError::Evaluate(double const* const* parameters, double* residuals,
                                  double** jacobians) const {
   const SE3 T_cw = SE3Manifold::from_params(parameters[0]);
@@ -29,13 +15,13 @@ bool ReprojectionError::Evaluate(double const* const* parameters, double* residu
     return false;
   }
   if (!want) return true;
-  const Eigen::Matrix3d R = T_cw.rotation();
+  const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
-    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian(J_pc, R, p_w), jacobians[0]);
+    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w), jacobians[0]);
   }
   if (jacobians[1] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[1]);
-    J = J_pc * R;
+    J = J_pw;
   }
   return true;
 }
@@ -50,8 +36,8 @@ bool PoseOnlyReprojectionError::Evaluate(double const* const* parameters, double
     return false;
   }
   if (want) {
-    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian(J_pc, T_cw.rotation(), p_w_),
-                          jacobians[0]);
+    const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();
+    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w_), jacobians[0]);
   }
   return true;
 }

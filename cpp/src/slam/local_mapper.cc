@@ -83,23 +83,6 @@ void LocalMapper::cull_recent_points(const KeyFrame& kf) {
   recent_points_ = std::move(keep);
 }
 
-namespace {
-
-// Median camera-frame depth of the keyframe's points (-1 when it has none).
-double median_depth(const KeyFrame& kf) {
-  std::vector<double> z;
-  const Frame& f = kf.frame();
-  for (int i = 0; i < f.size(); ++i) {
-    const auto& mp = f.map_point(i);
-    if (mp && !mp->bad()) z.push_back((kf.T_cw() * mp->p_w()).z());
-  }
-  if (z.empty()) return -1.0;
-  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  return z[z.size() / 2];
-}
-
-}  // namespace
-
 void LocalMapper::create_new_points(KeyFrame& kf) {
   const bool mono = config_.mode == Mode::kMono;
   const PinholeCamera& cam = config_.camera;
@@ -116,7 +99,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     std::vector<int> out;
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if ((!mp || mp->bad()) && f.is_background(i)) out.push_back(i);
+      if (!usable(mp) && f.is_background(i)) out.push_back(i);
     }
     return out;
   };
@@ -138,7 +121,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     const Frame& f2 = kf2->frame();
     const double baseline = (f2.centre() - c1).norm();
     if (mono) {
-      const double median = median_depth(*kf2);
+      const double median = kf2->median_depth();
       if (median <= 0.0 || baseline / median < 0.01) continue;
     } else if (baseline < config_.virtual_baseline) {
       continue;
@@ -189,7 +172,8 @@ void LocalMapper::replace_point(const std::shared_ptr<MapPoint>& loser,
   map_.update_point(*winner);
 }
 
-void LocalMapper::fuse_into(KeyFrame& target, const std::vector<std::shared_ptr<MapPoint>>& points) {
+void LocalMapper::fuse_into(KeyFrame& target,
+                            const std::vector<std::shared_ptr<MapPoint>>& points) {
   const PinholeCamera& cam = config_.camera;
   Frame& f = target.frame();
   const Eigen::Vector3d centre = f.centre();
@@ -242,7 +226,7 @@ void LocalMapper::search_in_neighbours(KeyFrame& kf) {
     const Frame& f = k.frame();
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if (mp && !mp->bad()) out.push_back(mp);
+      if (usable(mp)) out.push_back(mp);
     }
     return out;
   };
@@ -299,7 +283,7 @@ void LocalMapper::cull_keyframes(KeyFrame& kf) {
     int n_points = 0, n_redundant = 0;
     for (int i = 0; i < f.size(); ++i) {
       const auto& mp = f.map_point(i);
-      if (!mp || mp->bad()) continue;
+      if (!usable(mp)) continue;
       // With depth, only close points count (ORB-SLAM's stereo rule).
       if (depth_points && (!f.has_depth(i) || f.depth(i) > config_.close_depth)) continue;
       ++n_points;

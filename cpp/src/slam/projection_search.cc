@@ -11,8 +11,6 @@ namespace motslam {
 
 namespace {
 
-bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
-
 // The step every search ends with: queries[k] (descriptor row k, keypoint (*query_keypoints)[k]
 // for the rotation check when given) for points[k], matched to the frame's keypoints that are
 // background and hold no point yet; the matched keypoints take their points.
@@ -33,6 +31,27 @@ int match_into_frame(Frame& frame, const std::vector<ProjectionQuery>& queries,
   }
   for (const auto& m : matches) frame.set_map_point(m.train, points[m.query]);
   return static_cast<int>(matches.size());
+}
+
+// Rows `rows` of `descriptors`, in that order.
+cv::Mat descriptor_rows(const cv::Mat& descriptors, const std::vector<int>& rows) {
+  cv::Mat out(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
+  for (size_t k = 0; k < rows.size(); ++k) {
+    descriptors.row(rows[k]).copyTo(out.row(static_cast<int>(k)));
+  }
+  return out;
+}
+
+template <typename Keep>
+KeypointSelection select_keypoints(const Frame& frame, const Keep& keep) {
+  KeypointSelection s;
+  for (int i = 0; i < frame.size(); ++i) {
+    if (!keep(i)) continue;
+    s.index.push_back(i);
+    s.keypoints.push_back(frame.keypoints()[i]);
+  }
+  s.descriptors = descriptor_rows(frame.descriptors(), s.index);
+  return s;
 }
 
 cv::Mat point_descriptors(const std::vector<std::shared_ptr<MapPoint>>& points) {
@@ -86,6 +105,14 @@ int search_map_points(Frame& frame, const std::vector<std::shared_ptr<MapPoint>>
 
 }  // namespace
 
+KeypointSelection keypoints_with_points(const Frame& frame) {
+  return select_keypoints(frame, [&](int i) { return usable(frame.map_point(i)); });
+}
+
+KeypointSelection background_keypoints(const Frame& frame) {
+  return select_keypoints(frame, [&](int i) { return frame.is_background(i); });
+}
+
 std::optional<PointInView> project_map_point(const MapPoint& mp, const SE3& T_cw,
                                              const Eigen::Vector3d& centre,
                                              const PinholeCamera& camera) {
@@ -126,10 +153,7 @@ int search_by_projection(Frame& frame, const Frame& last, double radius,
     rows.push_back(i);
   }
   if (queries.empty()) return 0;
-  cv::Mat query_desc(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < rows.size(); ++k) {
-    last.descriptors().row(rows[k]).copyTo(query_desc.row(static_cast<int>(k)));
-  }
+  const cv::Mat query_desc = descriptor_rows(last.descriptors(), rows);
   // Frame to frame: no ratio test, a window of one octave either side (ORB-SLAM).
   ProjectionSearchParams params;
   params.ratio = 1.0;

@@ -12,12 +12,6 @@
 
 namespace motslam {
 
-namespace {
-
-bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
-
-}  // namespace
-
 int optimize_frame_pose(const PoseOptimizer& optimizer, Frame& frame) {
   std::vector<PoseCorrespondence> corr;
   std::vector<int> index;
@@ -86,37 +80,16 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
   frame.clear_map_points();
   const Frame& ref = kf.frame();
   // The keyframe's points against the frame's background keypoints.
-  std::vector<int> rows;
-  std::vector<cv::KeyPoint> ref_kps;
-  for (int i = 0; i < ref.size(); ++i) {
-    if (usable(ref.map_point(i))) {
-      rows.push_back(i);
-      ref_kps.push_back(ref.keypoints()[i]);
-    }
-  }
-  std::vector<int> background;
-  std::vector<cv::KeyPoint> kps;
-  for (int i = 0; i < frame.size(); ++i) {
-    if (frame.is_background(i)) {
-      background.push_back(i);
-      kps.push_back(frame.keypoints()[i]);
-    }
-  }
-  if (static_cast<int>(rows.size()) < config_.relocalization_min_matches ||
-      static_cast<int>(background.size()) < config_.relocalization_min_matches) {
+  const KeypointSelection points = keypoints_with_points(ref);
+  const KeypointSelection background = background_keypoints(frame);
+  if (static_cast<int>(points.index.size()) < config_.relocalization_min_matches ||
+      static_cast<int>(background.index.size()) < config_.relocalization_min_matches) {
     return false;
-  }
-  cv::Mat ref_desc(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < rows.size(); ++k) {
-    ref.descriptors().row(rows[k]).copyTo(ref_desc.row(static_cast<int>(k)));
-  }
-  cv::Mat desc(static_cast<int>(background.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < background.size(); ++k) {
-    frame.descriptors().row(background[k]).copyTo(desc.row(static_cast<int>(k)));
   }
   BruteForceParams params;
   params.ratio = config_.relocalization_ratio;
-  const auto matches = match_brute_force(ref_desc, ref_kps, desc, kps, params);
+  const auto matches = match_brute_force(points.descriptors, points.keypoints,
+                                         background.descriptors, background.keypoints, params);
   out.matches = static_cast<int>(matches.size());
   if (out.matches < config_.relocalization_min_matches) return false;
 
@@ -124,9 +97,9 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;
   for (const auto& m : matches) {
-    const Eigen::Vector3d& p = ref.map_point(rows[m.query])->p_w();
+    const Eigen::Vector3d& p = ref.map_point(points.index[m.query])->p_w();
     object.emplace_back(p.x(), p.y(), p.z());
-    const Eigen::Vector2d uv = frame.uv(background[m.train]);
+    const Eigen::Vector2d uv = frame.uv(background.index[m.train]);
     image.emplace_back(uv.x(), uv.y());
   }
   cv::Mat K;
@@ -154,7 +127,7 @@ bool Relocalizer::try_keyframe(Frame& frame, const KeyFrame& kf, Relocalization&
   frame.set_T_cw(SE3(R, t));
   for (int k : pnp_inliers) {
     const auto& m = matches[k];
-    frame.set_map_point(background[m.train], ref.map_point(rows[m.query]));
+    frame.set_map_point(background.index[m.train], ref.map_point(points.index[m.query]));
   }
 
   // ORB-SLAM's refinement: optimise, then grow by projection and optimise again.

@@ -29,12 +29,6 @@ std::string tracking_state_name(TrackingState state) {
   }
 }
 
-namespace {
-
-bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
-
-}  // namespace
-
 Tracker::Tracker(const Config& config, Map& map)
     : config_(config), map_(map), optimizer_(config.camera), relocalizer_(config) {}
 
@@ -265,16 +259,7 @@ bool Tracker::initialize_monocular(Frame& frame, const SE3& anchor, TrackResult&
   // ORB-SLAM's global BA over the two keyframes (the first fixed), then the scale set again so
   // that the first keyframe's median depth is 1.
   LocalMapper(config_, map_).local_bundle_adjustment(*kf1);
-  std::vector<double> depths;
-  for (int i = 0; i < kf0->frame().size(); ++i) {
-    const auto& mp = kf0->frame().map_point(i);
-    if (usable(mp)) depths.push_back((kf0->T_cw() * mp->p_w()).z());
-  }
-  double median = -1.0;
-  if (!depths.empty()) {
-    std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-    median = depths[depths.size() / 2];
-  }
+  const double median = kf0->median_depth();
   if (median <= 0.0 || kf1->num_tracked_points(1) < config_.mono_init_min_points) {
     // Undo: erasing both keyframes erases their points; try again with this frame as reference.
     map_.erase_keyframe(kf1);
@@ -411,28 +396,18 @@ bool Tracker::track_motion_model(Frame& frame, const SE3& prior) {
 bool Tracker::track_reference_keyframe(Frame& frame) {
   if (!reference_kf_) return false;
   const Frame& ref = reference_kf_->frame();
-  std::vector<int> rows;
-  std::vector<cv::KeyPoint> kps;
-  for (int i = 0; i < ref.size(); ++i) {
-    if (usable(ref.map_point(i))) {
-      rows.push_back(i);
-      kps.push_back(ref.keypoints()[i]);
-    }
-  }
-  if (static_cast<int>(rows.size()) < config_.reference_min_matches) return false;
-  cv::Mat desc(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < rows.size(); ++k) {
-    ref.descriptors().row(rows[k]).copyTo(desc.row(static_cast<int>(k)));
-  }
+  const KeypointSelection points = keypoints_with_points(ref);
+  if (static_cast<int>(points.index.size()) < config_.reference_min_matches) return false;
   BruteForceParams params;  // ORB-SLAM's SearchByBoW: strict distance, ratio 0.7, rotation
   params.ratio = 0.7;
-  const auto matches = match_brute_force(desc, kps, frame.descriptors(), frame.keypoints(), params);
+  const auto matches = match_brute_force(points.descriptors, points.keypoints,
+                                         frame.descriptors(), frame.keypoints(), params);
   if (static_cast<int>(matches.size()) < config_.reference_min_matches) return false;
   frame.clear_map_points();
   int n = 0;
   for (const auto& m : matches) {
     if (!frame.is_background(m.train)) continue;
-    frame.set_map_point(m.train, ref.map_point(rows[m.query]));
+    frame.set_map_point(m.train, ref.map_point(points.index[m.query]));
     ++n;
   }
   if (n < config_.reference_min_matches) return false;

@@ -127,6 +127,25 @@ TEST(Map, PointViewPredictsTheScaleRange) {
   EXPECT_EQ(cv::norm(mp->descriptor(), kf->frame().descriptor(i), cv::NORM_HAMMING), 0.0);
 }
 
+TEST(KeyFrame, MedianDepthOfItsUsablePoints) {
+  Map map;
+  const Frame f = make_frame(0);
+  auto kf = map.add_keyframe(f);
+  EXPECT_EQ(kf->median_depth(), -1.0);
+  // Depths 1, 2, ..., 9 m, the keyframe 0.5 m behind the origin: camera depths 1.5 ... 9.5.
+  for (int i = 0; i < 9; ++i) {
+    map.add_point(kf->frame().camera().unproject(kf->frame().uv(i), 1.0 + i), *kf, i);
+  }
+  kf->set_T_cw(SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, 0.0, 0.5)));
+  EXPECT_NEAR(kf->median_depth(), 5.5, 1e-12);
+  // Erased points no longer count (of an even number, the upper middle one).
+  const auto last = kf->frame().map_point(8), first = kf->frame().map_point(0);
+  map.erase_point(first);
+  EXPECT_NEAR(kf->median_depth(), 6.5, 1e-12);
+  map.erase_point(last);
+  EXPECT_NEAR(kf->median_depth(), 5.5, 1e-12);
+}
+
 Config mono_config() {
   Config c;
   c.camera = small_camera();

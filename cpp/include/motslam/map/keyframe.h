@@ -60,6 +60,9 @@ class KeyFrame {
   /// Keypoints with a good map point observed by at least min_observations keyframes (0 once
   /// released).
   int num_tracked_points(int min_observations) const;
+  /// Median camera-frame depth (z) of the keyframe's usable points, -1 when it has none
+  /// (ORB-SLAM's ComputeSceneMedianDepth). Throws std::logic_error once released.
+  double median_depth() const;
 
   bool bad() const { return bad_; }
   void set_bad() { bad_ = true; }

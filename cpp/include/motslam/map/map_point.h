@@ -5,6 +5,7 @@
 // predict its scale, and the found / visible counters that cull unreliable points.
 
 #include <map>
+#include <memory>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -90,5 +91,8 @@ class MapPoint {
   long first_keyframe_id_, first_frame_id_, reference_keyframe_id_;
   bool from_depth_ = false;
 };
+
+/// A point association that counts: present and not erased.
+inline bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
 
 }  // namespace motslam

@@ -47,6 +47,19 @@ void lift_pose_jacobian(const double* x, const Eigen::Matrix<double, Rows, 6>& J
       J_tangent.template leftCols<3>() * q.toRotationMatrix().transpose();
 }
 
+/// The tangent Jacobian (Rows x 6) of a residual with respect to a pose T that maps a point p
+/// of its source frame, given J_src, the residual's Jacobian with respect to p: a right
+/// perturbation T exp([v, omega]) moves T p by R v - R hat(p) omega, so the Jacobian is
+/// [J_src, -J_src hat(p)].
+template <int Rows>
+Eigen::Matrix<double, Rows, 6> pose_tangent_jacobian(const Eigen::Matrix<double, Rows, 3>& J_src,
+                                                     const Eigen::Vector3d& p) {
+  Eigen::Matrix<double, Rows, 6> J;
+  J.template leftCols<3>() = J_src;
+  J.template rightCols<3>() = -J_src * SO3::hat(p);
+  return J;
+}
+
 namespace detail {
 
 /// Writes inv_sigma * (uv - project(p_c)) and, when J_pc is not null, its derivative with

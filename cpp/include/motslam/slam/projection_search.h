@@ -5,7 +5,8 @@
 // relocaliser growing a pose by a keyframe's points. Each projects its points from the frame's
 // current pose, keeps those the frame can see, predicts where and at which pyramid level each
 // should be found, and matches them (match_by_projection) to the frame's free background
-// keypoints, which then hold the matched points.
+// keypoints, which then hold the matched points. The descriptor searches without a pose
+// (reference keyframe, relocalisation) start from a KeypointSelection.
 
 #include <memory>
 #include <optional>
@@ -38,6 +39,18 @@ struct PointInView {
 std::optional<PointInView> project_map_point(const MapPoint& mp, const SE3& T_cw,
                                              const Eigen::Vector3d& centre,
                                              const PinholeCamera& camera);
+
+/// Some keypoints of a frame for a descriptor search: their indices in the frame, keypoints and
+/// descriptors (row k for index[k]).
+struct KeypointSelection {
+  std::vector<int> index;
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+};
+/// The keypoints of `frame` that hold a usable (not bad) map point.
+KeypointSelection keypoints_with_points(const Frame& frame);
+/// The background keypoints of `frame` (Frame::is_background).
+KeypointSelection background_keypoints(const Frame& frame);
 
 /// Against the last frame (ORB-SLAM's SearchByProjection(CurrentFrame, LastFrame)): each usable
 /// point `last` holds (outliers left out) is looked for within radius * scale^octave of its
