@@ -19,8 +19,7 @@ bool ObjectReprojectionError::Evaluate(double const* const* parameters, double* 
     return false;
   }
   if (!want) return true;
-  // p_c = R_cw (R_wo p_o + t_wo) + t_cw; right perturbations T exp([v, omega]) move a point p
-  // of the perturbed transform's source frame by R v - R hat(p) omega.
+  // p_c = R_cw (R_wo p_o + t_wo) + t_cw: T_cw moves p_w, T_wo moves p_o.
   const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
     lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w), jacobians[0]);
