@@ -9,15 +9,10 @@
 #include <opencv2/core.hpp>
 
 #include "motslam/features/orb_matcher.h"
+#include "motslam/geometry/so3.h"
 
 namespace motslam {
 namespace {
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
 
 // `d` (1 x 32) with bits 0, 8, 16, ... (n of them) flipped.
 cv::Mat flip(const cv::Mat& d, int n) {
@@ -30,7 +25,7 @@ TEST(SearchForTriangulation, KeepsEpipolarMatchesAndRejectsCloserDecoysOffTheLin
   const Eigen::Matrix3d K = (Eigen::Matrix3d() << 500, 0, 320, 0, 500, 240, 0, 0, 1).finished();
   // View 1 at the origin; view 2 one unit to the right (p_c2 = p_w - (1, 0, 0)).
   const Eigen::Vector3d t21(-1.0, 0.0, 0.0);
-  const Eigen::Matrix3d F21 = K.inverse().transpose() * skew(t21) * K.inverse();
+  const Eigen::Matrix3d F21 = K.inverse().transpose() * SO3::hat(t21) * K.inverse();
   cv::RNG rng(7);
   const int n = 200;
   std::vector<cv::KeyPoint> kp1, kp2;
