@@ -5,9 +5,12 @@
 // predict its scale, and the found / visible counters that cull unreliable points.
 
 #include <map>
+#include <memory>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+
+#include "motslam/features/orb_matcher.h"
 
 namespace motslam {
 
@@ -42,6 +45,16 @@ class MapPoint {
     normal_ = normal;
     min_distance_ = min_d;
     max_distance_ = max_d;
+  }
+  /// ORB-SLAM's scale-invariance test: whether the point can be matched from `distance`, with
+  /// 20 % slack on either side of [min_distance, max_distance].
+  bool in_scale_range(double distance) const {
+    return !(distance < 0.8 * min_distance_ || distance > 1.2 * max_distance_);
+  }
+  /// The pyramid level the point should be found at from `distance` (ORB-SLAM's
+  /// MapPoint::PredictScale; predict_octave in orb_matcher.h).
+  int predict_octave(double distance, double scale_factor, int n_levels) const {
+    return motslam::predict_octave(distance, max_distance_, scale_factor, n_levels);
   }
 
   /// Frames where the point was predicted in view / actually matched and kept as an inlier.
@@ -78,5 +91,8 @@ class MapPoint {
   long first_keyframe_id_, first_frame_id_, reference_keyframe_id_;
   bool from_depth_ = false;
 };
+
+/// A point association that counts: present and not erased.
+inline bool usable(const std::shared_ptr<MapPoint>& mp) { return mp && !mp->bad(); }
 
 }  // namespace motslam

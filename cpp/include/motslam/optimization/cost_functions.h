@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "motslam/geometry/camera.h"
+#include "motslam/geometry/chi_square.h"
 #include "motslam/geometry/so3.h"
 
 namespace motslam {
@@ -24,14 +25,6 @@ namespace motslam {
 /// Points closer to the camera than this (z in metres, camera frame) make a reprojection
 /// residual fail to evaluate (Ceres then rejects the step).
 inline constexpr double kMinReprojectionDepth = 1e-6;
-
-/// ORB-SLAM's chi-square threshold at 95 % for 2 degrees of freedom (pixel residuals).
-inline constexpr double kChi2Mono = 5.991;
-
-/// Information weight 1 / sigma^2 of a keypoint found at pyramid level `octave`, with
-/// sigma = scale_factor^octave pixels (ORB-SLAM's mvInvLevelSigma2). Throws
-/// std::invalid_argument unless octave >= 0 and scale_factor >= 1.
-double octave_inv_sigma2(int octave, double scale_factor = 1.2);
 
 /// Writes the ambient Jacobian (Rows x 7, row-major, Ceres' layout) of a residual whose Jacobian
 /// with respect to the SE3Manifold tangent [v, omega] at pose `x` (7 ambient doubles) is
@@ -52,6 +45,19 @@ void lift_pose_jacobian(const double* x, const Eigen::Matrix<double, Rows, 6>& J
   J.col(3) = J_omega * (-2.0 * q.vec());
   J.template rightCols<3>() =
       J_tangent.template leftCols<3>() * q.toRotationMatrix().transpose();
+}
+
+/// The tangent Jacobian (Rows x 6) of a residual with respect to a pose T that maps a point p
+/// of its source frame, given J_src, the residual's Jacobian with respect to p: a right
+/// perturbation T exp([v, omega]) moves T p by R v - R hat(p) omega, so the Jacobian is
+/// [J_src, -J_src hat(p)].
+template <int Rows>
+Eigen::Matrix<double, Rows, 6> pose_tangent_jacobian(const Eigen::Matrix<double, Rows, 3>& J_src,
+                                                     const Eigen::Vector3d& p) {
+  Eigen::Matrix<double, Rows, 6> J;
+  J.template leftCols<3>() = J_src;
+  J.template rightCols<3>() = -J_src * SO3::hat(p);
+  return J;
 }
 
 namespace detail {
