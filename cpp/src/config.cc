@@ -1,5 +1,6 @@
 #include "motslam/config.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <stdexcept>
@@ -77,6 +78,28 @@ std::string expected_form(const Range& r, bool is_integer) {
   }
   if (r.note[0] != '\0') form += std::string(" (") + r.note + ")";
   return form;
+}
+
+StaticObjectOptions static_object_options(const Config& c) {
+  StaticObjectOptions o;
+  o.window_seconds = c.static_object_window;
+  o.min_samples = c.static_object_min_samples;
+  o.max_speed = c.static_object_max_speed;
+  o.max_speed_ratio = c.static_object_speed_ratio;
+  return o;
+}
+
+StandingObjectFusionOptions standing_object_fusion_options(const Config& c) {
+  StandingObjectFusionOptions o;
+  o.depth_sigma = c.object_detection_depth_sigma;
+  o.max_speed = c.object_standing_fusion_max_speed;
+  return o;
+}
+
+PoseOptimizerOptions object_pose_options(const Config& c) {
+  PoseOptimizerOptions o;
+  o.min_inliers = std::max(3, c.object_min_points_pose);
+  return o;
 }
 
 void Config::check() const {

@@ -21,15 +21,6 @@ const Config& checked(const Config& config) {
   return config;
 }
 
-StaticObjectOptions static_object_options(const Config& c) {
-  StaticObjectOptions o;
-  o.window_seconds = c.static_object_window;
-  o.min_samples = c.static_object_min_samples;
-  o.max_speed = c.static_object_max_speed;
-  o.max_speed_ratio = c.static_object_speed_ratio;
-  return o;
-}
-
 }  // namespace
 
 System::System(const Config& config)

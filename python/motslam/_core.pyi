@@ -717,7 +717,7 @@ class Config:
     @property
     def keyframe_redundancy(self) -> float:
         """
-        A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes at the same or a finer scale (ORB-SLAM: 0.9).
+        A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes at the same or a finer scale (ORB-SLAM: 0.9; > 1: never).
         """
     @keyframe_redundancy.setter
     def keyframe_redundancy(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...

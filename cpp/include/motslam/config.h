@@ -16,6 +16,9 @@
 #include "motslam/features/orb_extractor.h"
 #include "motslam/geometry/camera.h"
 #include "motslam/objects/sort_tracker.h"
+#include "motslam/objects/standing_object_fusion.h"
+#include "motslam/objects/static_objects.h"
+#include "motslam/optimization/pose_optimizer.h"
 
 namespace motslam {
 
@@ -167,6 +170,13 @@ struct Config {
   /// max_local_keyframes_ba). The camera checks itself when it is made.
   void check() const;
 };
+
+// --- the components' options, made from the settings in one place ---
+
+StaticObjectOptions static_object_options(const Config& config);
+StandingObjectFusionOptions standing_object_fusion_options(const Config& config);
+/// The pose-only optimisation of an object on its foreground points.
+PoseOptimizerOptions object_pose_options(const Config& config);
 
 // --- the field table ---
 
@@ -479,9 +489,9 @@ void visit_config_fields(V&& v) {
       "A recent point is culled when found/visible falls below this (ORB-SLAM: 0.25) ..."));
   v(f("cull_min_observations", &C::cull_min_observations, R::at_least(0),
       "... or when, two keyframes after its creation, fewer keyframes observe it."));
-  v(f("keyframe_redundancy", &C::keyframe_redundancy, R::left_open(0.0, 1.0),
+  v(f("keyframe_redundancy", &C::keyframe_redundancy, R::above(0.0, "> 1: never culled"),
       "A keyframe is culled when this fraction of its points is seen by >= 3 other keyframes "
-      "at the same or a finer scale (ORB-SLAM: 0.9)."));
+      "at the same or a finer scale (ORB-SLAM: 0.9; > 1: never)."));
   v(f("max_keyframes", &C::max_keyframes,
       R::at_least(0, "0: unlimited, else >= max_local_keyframes_ba"),
       "Bounded map: most keyframes kept, the oldest outside the local window erased first "

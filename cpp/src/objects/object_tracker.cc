@@ -28,12 +28,9 @@ constexpr double kDefaultDt = 0.1;
 constexpr double kMaxPredictionDt = 2.0;
 
 // The output fusion's uncertainties (fuse_detection_centre), fitted on the oracle inputs
-// (docs/experiments.md, Output fusion: how far to trust points and detections): a detection's
-// centre error across the ray is a fifth of the one along it, at least kMinDetectionSigma; the
-// points' sd is (kPointsSigma + kPointsSigmaRange * range) at kPointsSigmaCount inliers, growing
-// as 1 / sqrt(inliers).
-constexpr double kDetectionLateralRatio = 0.2;
-constexpr double kMinDetectionSigma = 0.05;
+// (docs/experiments.md, Output fusion: how far to trust points and detections): the detection's
+// are detection_centre_sigmas'; the points' sd is (kPointsSigma + kPointsSigmaRange * range) at
+// kPointsSigmaCount inliers, growing as 1 / sqrt(inliers).
 constexpr double kPointsSigma = 0.3;
 constexpr double kPointsSigmaRange = 0.03;
 constexpr double kPointsSigmaCount = 50.0;
@@ -43,21 +40,6 @@ constexpr double kOptimizedSigmaScale = 0.5;
 bool measured(ObjectPoseSource s) {
   return s == ObjectPoseSource::kDetection || s == ObjectPoseSource::kPoints ||
          s == ObjectPoseSource::kOptimized;
-}
-
-StandingObjectFusionOptions standing_options(const Config& config) {
-  StandingObjectFusionOptions o;
-  o.depth_sigma = config.object_detection_depth_sigma;
-  o.lateral_ratio = kDetectionLateralRatio;
-  o.min_sigma = kMinDetectionSigma;
-  o.max_speed = config.object_standing_fusion_max_speed;
-  return o;
-}
-
-PoseOptimizerOptions object_pose_options(const Config& config) {
-  PoseOptimizerOptions o;
-  o.min_inliers = std::max(3, config.object_min_points_pose);
-  return o;
 }
 
 }  // namespace
@@ -130,7 +112,7 @@ ObjectTracker::ObjectTracker(const Config& config, ObjectMap& objects)
     : config_(config),
       objects_(objects),
       optimizer_(config.camera, object_pose_options(config)),
-      standing_(standing_options(config)) {}
+      standing_(standing_object_fusion_options(config)) {}
 
 void ObjectTracker::reset() {
   results_.clear();

@@ -25,13 +25,7 @@ namespace motslam {
 
 LocalMapper::LocalMapper(const Config& config, Map& map, ObjectMap* objects)
     : config_(config), map_(map), objects_(objects) {
-  if (config.max_keyframes != 0 &&
-      (config.max_keyframes < 0 || config.max_keyframes < config.max_local_keyframes_ba)) {
-    throw std::invalid_argument(
-        "max_keyframes: expected 0 (unlimited) or an integer >= max_local_keyframes_ba (" +
-        std::to_string(config.max_local_keyframes_ba) + "), got " +
-        std::to_string(config.max_keyframes));
-  }
+  config.check();  // max_keyframes must leave the local BA's window alone
 }
 
 void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {

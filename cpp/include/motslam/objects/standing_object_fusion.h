@@ -26,6 +26,12 @@
 
 namespace motslam {
 
+/// A 3D detection's centre error across its ray, as a fraction of the one along it, and the
+/// least sd (m) in each direction: fitted on the oracle inputs (docs/experiments.md, Output
+/// fusion: how far to trust points and detections).
+inline constexpr double kDetectionLateralRatio = 0.2;
+inline constexpr double kMinDetectionSigma = 0.05;
+
 /// The sd (m) of a 3D detection's centre along its viewing ray and across it at `range`:
 /// depth_sigma * range, and lateral_ratio of that across, each at least min_sigma. Shared by
 /// the single-frame output fusion (fuse_detection_centre) and StandingObjectFusion.
@@ -40,8 +46,8 @@ struct StandingObjectFusionOptions {
   /// sd of a detection's centre along its ray, as a fraction of the range
   /// (Config::object_detection_depth_sigma); across the ray lateral_ratio of it.
   double depth_sigma = 0.05;
-  double lateral_ratio = 0.2;
-  double min_sigma = 0.05;      ///< m: the least sd of a detection's centre, each direction
+  double lateral_ratio = kDetectionLateralRatio;
+  double min_sigma = kMinDetectionSigma;  ///< m: the least sd of a detection's centre
   double drift_ratio = 0.2;     ///< m of camera drift per metre the camera moved since
   double max_speed = 4.0;       ///< m/s: fused only below (<= 0: never)
   double min_span = 0.5;        ///< s: detections must span this long

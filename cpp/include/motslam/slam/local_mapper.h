@@ -43,8 +43,8 @@ class LocalMapper {
  public:
   /// `map` (and `objects`, when given) must outlive the mapper. With `objects` in kMotslam mode
   /// and config.object_ba, the local BA is the object local BA (object_bundle_adjustment.h).
-  /// Throws std::invalid_argument unless config.max_keyframes is 0 or at least
-  /// config.max_local_keyframes_ba.
+  /// Throws std::invalid_argument when config.check() fails (a max_keyframes bound inside the
+  /// local BA's window among others).
   LocalMapper(const Config& config, Map& map, ObjectMap* objects = nullptr);
 
   /// Integrates keyframe `kf` (already in the map) and refines its neighbourhood.
