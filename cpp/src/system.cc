@@ -9,6 +9,8 @@
 #include <string>
 
 #include "motslam/geometry/box3d.h"
+#include "motslam/io/archive.h"
+#include "motslam/map/archive_refs.h"
 #include "motslam/objects/object_classes.h"
 #include "motslam/objects/keypoint_labels.h"
 
@@ -515,6 +517,119 @@ std::vector<long> System::keyframe_frame_ids() const {
   std::vector<long> out;
   for (const auto& [id, kf] : map_->keyframes()) out.push_back(kf->frame_id());
   return out;
+}
+
+// --- archive ---
+
+void Detections::save(ArchiveWriter& w) const {
+  w.matrix(boxes);
+  w.matrix(scores);
+  w.matrix(labels);
+  w.mat(instance_map);
+  w.matrix(boxes3d);
+}
+
+Detections Detections::load(ArchiveReader& r) {
+  Detections d;
+  d.boxes = r.matrix<decltype(d.boxes)>("detection boxes");
+  d.scores = r.matrix<Eigen::VectorXd>("detection scores");
+  d.labels = r.matrix<Eigen::VectorXi>("detection labels");
+  d.instance_map = r.mat("detection instance map");
+  d.boxes3d = r.matrix<decltype(d.boxes3d)>("detection 3D boxes");
+  return d;
+}
+
+void System::FrameRecord::save(ArchiveWriter& w, ArchiveSaveRefs& refs) const {
+  w.f64(timestamp);
+  w.se3(T_wc);
+  refs.write(w, reference);
+  w.se3(T_cr);
+}
+
+System::FrameRecord System::FrameRecord::load(ArchiveReader& r, const ArchiveLoadRefs& refs) {
+  FrameRecord rec{0.0, SE3(), nullptr, SE3()};
+  rec.timestamp = r.f64("trajectory record");
+  rec.T_wc = r.se3("trajectory record");
+  rec.reference = refs.keyframe(r, "trajectory record");
+  rec.T_cr = r.se3("trajectory record");
+  return rec;
+}
+
+void System::save(SystemPart part, ArchiveWriter& w, ArchiveSaveRefs& refs) const {
+  switch (part) {
+    case SystemPart::kMap:
+      map_->save(w, refs);
+      return;
+    case SystemPart::kTracker:
+      tracker_->save(w, refs);
+      return;
+    case SystemPart::kLocalMapper:
+      mapper_->save(w, refs);
+      return;
+    case SystemPart::kObjectMap:
+      object_map_->save(w);
+      return;
+    case SystemPart::kObjectTracker:
+      object_tracker_->save(w);
+      return;
+    case SystemPart::kSort:
+      sort_.save(w);
+      return;
+    case SystemPart::kStaticObjects:
+      static_objects_.save(w);
+      return;
+    case SystemPart::kRecords:
+      w.size(records_.size());
+      for (const FrameRecord& rec : records_) rec.save(w, refs);
+      w.size(detections_.size());
+      for (const Detections& d : detections_) d.save(w);
+      w.i64(next_frame_id_);
+      return;
+  }
+  throw std::invalid_argument("System::save: unknown part");
+}
+
+void System::load(SystemPart part, ArchiveReader& r, const ArchiveLoadRefs& refs) {
+  switch (part) {
+    case SystemPart::kMap:
+      map_->load(r, refs);
+      return;
+    case SystemPart::kTracker:
+      tracker_->load(r, refs);
+      return;
+    case SystemPart::kLocalMapper:
+      mapper_->load(r, refs);
+      return;
+    case SystemPart::kObjectMap:
+      object_map_->load(r);
+      for (const auto& [track_id, object] : object_map_->objects()) {
+        for (const auto& [id, p] : object.points) {
+          check_observations(r, *map_, p->observations, "object point observations");
+        }
+      }
+      return;
+    case SystemPart::kObjectTracker:
+      object_tracker_->load(r);
+      return;
+    case SystemPart::kSort:
+      sort_.load(r);
+      return;
+    case SystemPart::kStaticObjects:
+      static_objects_.load(r);
+      return;
+    case SystemPart::kRecords: {
+      const std::size_t n = r.count("trajectory records", 8 + 56 + 8 + 56);
+      records_.clear();
+      records_.reserve(n);
+      for (std::size_t k = 0; k < n; ++k) records_.push_back(FrameRecord::load(r, refs));
+      const std::size_t nd = r.count("detections", 16);
+      detections_.clear();
+      for (std::size_t k = 0; k < nd; ++k) detections_.push_back(Detections::load(r));
+      next_frame_id_ = r.i64("system");
+      return;
+    }
+  }
+  throw std::invalid_argument("System::load: unknown part");
 }
 
 }  // namespace motslam

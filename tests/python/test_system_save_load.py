@@ -219,8 +219,8 @@ def test_bad_files_raise_and_leave_a_loaded_system_unchanged(
         ),
         "foreign": (b"\x89PNG\r\n\x1a\n" + data[8:], "not a motslam map file"),
         "newer": (
-            data[:8] + (3).to_bytes(4, "little") + data[12:],
-            "format version 3, this build reads 2",
+            data[:8] + (4).to_bytes(4, "little") + data[12:],
+            "format version 4, this build reads 3",
         ),
         "empty": (b"", "not a motslam map file"),
     }

@@ -37,6 +37,10 @@ struct Detections {
   cv::Mat instance_map;
   Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> boxes3d;  ///< x y z h w l ry; NaN row = none
   int size() const { return static_cast<int>(boxes.rows()); }
+
+  /// Archive (io/system_archive.h).
+  void save(ArchiveWriter& w) const;
+  static Detections load(ArchiveReader& r);
 };
 
 struct FrameInput {
@@ -95,6 +99,19 @@ struct TrackedObject {
 /// "none" | "detection" | "points" | "predicted" | "optimized".
 std::string pose_source_name(ObjectPoseSource source);
 
+/// The parts of a System's state in an archive; io/system_archive.h orders and frames them.
+/// kRecords is the System's own: the trajectory records, the last detections, the frame ids.
+enum class SystemPart {
+  kMap,
+  kTracker,
+  kLocalMapper,
+  kObjectMap,
+  kObjectTracker,
+  kSort,
+  kStaticObjects,
+  kRecords,
+};
+
 struct StepResult {
   long frame_id = -1;
   SE3 T_wc;                 ///< camera -> world at the end of the step
@@ -114,7 +131,6 @@ struct StepResult {
 };
 
 class System {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// Throws std::invalid_argument naming the setting when config.check() fails.
   explicit System(const Config& config);
@@ -145,6 +161,18 @@ class System {
   /// The timestamp of the last frame stepped, if any.
   std::optional<double> last_timestamp() const;
 
+  /// Archive (io/system_archive.h): one part of the state. The saves of one file run under
+  /// one hold_steps() so that they see one state; the loads go into a System just made from
+  /// the file's Config, in the file's order (the object map's observations are checked
+  /// against the map loaded before it).
+  void save(SystemPart part, ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  void load(SystemPart part, ArchiveReader& r, const ArchiveLoadRefs& refs);
+  /// Waits for a running step; the next one waits until the lock is released. Do not call
+  /// the other public methods while holding it: they take it too.
+  [[nodiscard]] std::unique_lock<std::mutex> hold_steps() const {
+    return std::unique_lock<std::mutex>(mutex_);
+  }
+
  private:
   /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
   /// dropped too), then the frame's keypoint labels from the instance map (or the boxes).
@@ -174,6 +202,9 @@ class System {
     SE3 T_wc;                           // at tracking time
     std::shared_ptr<KeyFrame> reference;  // null before initialisation
     SE3 T_cr;                           // frame pose relative to the reference keyframe
+
+    void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+    static FrameRecord load(ArchiveReader& r, const ArchiveLoadRefs& refs);
   };
 
   Config config_;

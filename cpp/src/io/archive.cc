@@ -8,22 +8,42 @@ namespace motslam {
 
 namespace {
 
-std::array<std::uint32_t, 256> make_crc_table() {
-  std::array<std::uint32_t, 256> table{};
+// Slicing by 8 (eight tables, one per byte position of a 64-bit step): the same CRC as the
+// byte-wise loop, several times faster, which matters as a save computes it twice per byte
+// (its section's and the file's).
+using CrcTables = std::array<std::array<std::uint32_t, 256>, 8>;
+
+CrcTables make_crc_tables() {
+  CrcTables t{};
   for (std::uint32_t n = 0; n < 256; ++n) {
     std::uint32_t c = n;
     for (int k = 0; k < 8; ++k) c = (c & 1U) ? 0xEDB88320U ^ (c >> 1) : c >> 1;
-    table[n] = c;
+    t[0][n] = c;
   }
-  return table;
+  for (std::size_t k = 1; k < 8; ++k) {
+    for (std::uint32_t n = 0; n < 256; ++n) {
+      t[k][n] = (t[k - 1][n] >> 8) ^ t[0][t[k - 1][n] & 0xFFU];
+    }
+  }
+  return t;
+}
+
+std::uint32_t load_le32(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
+         static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
 }
 
 }  // namespace
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t n, std::uint32_t crc) {
-  static const std::array<std::uint32_t, 256> table = make_crc_table();
+  static const CrcTables t = make_crc_tables();
   std::uint32_t c = crc ^ 0xFFFFFFFFU;
-  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ data[i]) & 0xFFU] ^ (c >> 8);
+  for (; n >= 8; n -= 8, data += 8) {
+    const std::uint32_t lo = c ^ load_le32(data), hi = load_le32(data + 4);
+    c = t[7][lo & 0xFFU] ^ t[6][(lo >> 8) & 0xFFU] ^ t[5][(lo >> 16) & 0xFFU] ^ t[4][lo >> 24] ^
+        t[3][hi & 0xFFU] ^ t[2][(hi >> 8) & 0xFFU] ^ t[1][(hi >> 16) & 0xFFU] ^ t[0][hi >> 24];
+  }
+  for (; n > 0; --n, ++data) c = t[0][(c ^ *data) & 0xFFU] ^ (c >> 8);
   return c ^ 0xFFFFFFFFU;
 }
 
@@ -82,6 +102,30 @@ void ArchiveWriter::se3(const SE3& T) {
   f64(t.z());
 }
 
+void ArchiveWriter::vector3(const Eigen::Vector3d& v) {
+  f64(v.x());
+  f64(v.y());
+  f64(v.z());
+}
+
+void ArchiveWriter::bools(const std::vector<bool>& v) {
+  size(v.size());
+  for (const bool b : v) boolean(b);
+}
+
+void ArchiveWriter::int_set(const std::set<int>& s) {
+  size(s.size());
+  for (const int v : s) i32(v);
+}
+
+void ArchiveWriter::long_int_map(const std::map<long, int>& m) {
+  size(m.size());
+  for (const auto& [k, v] : m) {
+    i64(k);
+    i32(v);
+  }
+}
+
 void ArchiveWriter::patch_u64(std::size_t offset, std::uint64_t v) {
   if (offset + 8 > buf_.size()) throw std::out_of_range("ArchiveWriter::patch_u64: past the end");
   for (std::size_t k = 0; k < 8; ++k) {
@@ -92,14 +136,15 @@ void ArchiveWriter::patch_u64(std::size_t offset, std::uint64_t v) {
 // --- reader ---
 
 void ArchiveReader::fail(const char* what, const std::string& message) const {
-  throw ArchiveError(std::string(what) + ": " + message + " (byte " + std::to_string(pos_) + ")");
+  throw ArchiveError(std::string(what) + ": " + message + " (byte " +
+                     std::to_string(offset_ + pos_) + ")");
 }
 
 void ArchiveReader::need(std::size_t n, const char* what) const {
   if (n > size_ - pos_) {
-    throw ArchiveError("truncated at byte " + std::to_string(size_) + " while reading " + what +
-                       " (" + std::to_string(n) + " bytes needed at byte " +
-                       std::to_string(pos_) + ")");
+    throw ArchiveError("truncated at byte " + std::to_string(offset_ + size_) + " while reading " +
+                       what + " (" + std::to_string(n) + " bytes needed at byte " +
+                       std::to_string(offset_ + pos_) + ")");
   }
 }
 
@@ -172,9 +217,9 @@ cv::Mat ArchiveReader::mat(const char* what) {
   const std::size_t elem = CV_ELEM_SIZE(type);
   const std::size_t row_bytes = static_cast<std::size_t>(cols) * elem;
   if (row_bytes != 0 && static_cast<std::size_t>(rows) > remaining() / row_bytes) {
-    throw ArchiveError("truncated at byte " + std::to_string(size_) + " while reading " + what +
-                       " (a " + std::to_string(rows) + "x" + std::to_string(cols) +
-                       " matrix at byte " + std::to_string(pos_) + ")");
+    throw ArchiveError("truncated at byte " + std::to_string(offset_ + size_) + " while reading " +
+                       what + " (a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                       " matrix at byte " + std::to_string(offset_ + pos_) + ")");
   }
   cv::Mat m(rows, cols, type);
   for (int r = 0; r < rows; ++r) bytes(m.ptr(r), row_bytes, what);
@@ -196,6 +241,47 @@ SE3 ArchiveReader::se3(const char* what) {
   }
   // The quaternion as stored (SO3's public constructor would normalise it again).
   return SE3(SO3(q, 0), t);
+}
+
+Eigen::Vector3d ArchiveReader::vector3(const char* what) {
+  Eigen::Vector3d v;
+  v.x() = f64(what);
+  v.y() = f64(what);
+  v.z() = f64(what);
+  return v;
+}
+
+std::vector<bool> ArchiveReader::bools(const char* what) {
+  const std::size_t n = count(what, 1);
+  std::vector<bool> v(n);
+  for (std::size_t k = 0; k < n; ++k) v[k] = boolean(what);
+  return v;
+}
+
+std::set<int> ArchiveReader::int_set(const char* what) {
+  const std::size_t n = count(what, 4);
+  std::set<int> s;
+  for (std::size_t k = 0; k < n; ++k) s.insert(i32(what));
+  if (s.size() != n) fail(what, "repeated entry");
+  return s;
+}
+
+std::map<long, int> ArchiveReader::long_int_map(const char* what) {
+  const std::size_t n = count(what, 12);
+  std::map<long, int> m;
+  for (std::size_t k = 0; k < n; ++k) {
+    const long key = i64(what);
+    m[key] = i32(what);
+  }
+  if (m.size() != n) fail(what, "repeated key");
+  return m;
+}
+
+ArchiveReader ArchiveReader::sub(std::size_t n, const char* what) {
+  need(n, what);
+  ArchiveReader r(data_ + pos_, n, offset_ + pos_);
+  pos_ += n;
+  return r;
 }
 
 }  // namespace motslam

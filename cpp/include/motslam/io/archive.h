@@ -1,8 +1,11 @@
 #pragma once
 
 // A small binary archive for System::save / load (system_archive.h): a little-endian writer and
-// a bounds-checked reader of fixed-size scalars, strings, Eigen matrices, cv::Mat and SE3, and
-// the standard CRC-32 (the zlib / PNG polynomial 0xEDB88320) that guards a file.
+// a bounds-checked reader of fixed-size scalars, strings, Eigen matrices, cv::Mat, SE3 and the
+// few containers the state is made of, and the standard CRC-32 (the zlib / PNG polynomial
+// 0xEDB88320) that guards a file. Each serialised class writes its own members with these
+// (its save / load); this header is the bottom of io/ and every folder above geometry/ may
+// include it.
 //
 // Every value is written in a fixed width regardless of the platform: integers as int32 /
 // int64 / uint*, reals as the IEEE-754 bits of a float or double, little-endian. An SE3 is its
@@ -13,6 +16,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -58,6 +63,16 @@ class ArchiveWriter {
   void mat(const cv::Mat& m);
   /// The quaternion x, y, z, w and the translation, as stored.
   void se3(const SE3& T);
+  /// x, y, z (no shape: the length is fixed).
+  void vector3(const Eigen::Vector3d& v);
+  /// Count, then one byte (0 or 1) each.
+  void bools(const std::vector<bool>& v);
+  /// Count, then the values (int32) in increasing order.
+  void int_set(const std::set<int>& s);
+  /// Count, then each key (int64) and its value (int32), in key order.
+  void long_int_map(const std::map<long, int>& m);
+  /// Appends another writer's bytes.
+  void append(const ArchiveWriter& other) { bytes(other.buf_.data(), other.buf_.size()); }
 
   /// Overwrites 8 bytes at `offset` (already written) with v.
   void patch_u64(std::size_t offset, std::uint64_t v);
@@ -73,8 +88,10 @@ class ArchiveWriter {
 
 class ArchiveReader {
  public:
-  /// Reads `data[0, size)`; the data must outlive the reader.
-  ArchiveReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
+  /// Reads `data[0, size)`; the data must outlive the reader. Messages count bytes from
+  /// `offset` (where `data` lies in its file), so that a section's reader names file offsets.
+  ArchiveReader(const std::uint8_t* data, std::size_t size, std::size_t offset = 0)
+      : data_(data), size_(size), offset_(offset) {}
 
   std::uint8_t u8(const char* what);
   std::uint32_t u32(const char* what);
@@ -95,10 +112,19 @@ class ArchiveReader {
   M matrix(const char* what);
   cv::Mat mat(const char* what);
   SE3 se3(const char* what);
+  Eigen::Vector3d vector3(const char* what);
+  std::vector<bool> bools(const char* what);
+  /// Refuses a repeated value.
+  std::set<int> int_set(const char* what);
+  /// Refuses a repeated key.
+  std::map<long, int> long_int_map(const char* what);
+  /// A reader of the next n bytes (which this one skips), naming the same file offsets.
+  ArchiveReader sub(std::size_t n, const char* what);
 
+  /// Bytes read so far, from the start of `data`.
   std::size_t position() const { return pos_; }
   std::size_t remaining() const { return size_ - pos_; }
-  /// Throws ArchiveError "what: <message> (byte N)".
+  /// Throws ArchiveError "what: <message> (byte N)", N counted from the file's start.
   [[noreturn]] void fail(const char* what, const std::string& message) const;
 
  private:
@@ -107,6 +133,7 @@ class ArchiveReader {
   T scalar(const char* what);
   const std::uint8_t* data_;
   std::size_t size_;
+  std::size_t offset_;
   std::size_t pos_ = 0;
 };
 

@@ -5,6 +5,7 @@
 // associations, and the pose being estimated.
 
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -18,10 +19,13 @@
 
 namespace motslam {
 
+class ArchiveLoadRefs;
+class ArchiveReader;
+class ArchiveSaveRefs;
+class ArchiveWriter;
 class MapPoint;
 
 class Frame {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// Extracts the features of `image` (CV_8UC1, or CV_8UC3 as RGB) and samples `depth`
   /// (CV_32FC1 metres of the image's size, or empty) at each keypoint's nearest pixel; depths
@@ -77,7 +81,26 @@ class Frame {
   double inv_sigma2(int i) const;
   double scale_factor(int octave) const;
 
+  /// Archive (io/system_archive.h): the features (id, time, camera, ORB settings, keypoints,
+  /// descriptors, depths), stored once for all copies of a frame (map/archive_refs.h), and
+  /// the rest (labels, map points, outlier flags, pose) with each copy. load_features throws
+  /// ArchiveError for features that do not fit `camera` and `orb` (the engine indexes images,
+  /// grids and levels with them unchecked); the grid is rebuilt from the keypoints.
+  void save_features(ArchiveWriter& w) const;
+  static Frame load_features(ArchiveReader& r, const PinholeCamera& camera, const OrbConfig& orb);
+  void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  static Frame load(ArchiveReader& r, const ArchiveLoadRefs& refs);
+  /// Whether there is a frame, then save().
+  static void save_optional(ArchiveWriter& w, ArchiveSaveRefs& refs,
+                            const std::optional<Frame>& frame);
+  static std::optional<Frame> load_optional(ArchiveReader& r, const ArchiveLoadRefs& refs,
+                                            const char* what);
+
  private:
+  /// A frame without features (load_features fills them in).
+  Frame(long id, double timestamp, const PinholeCamera& camera, const OrbConfig& orb)
+      : id_(id), timestamp_(timestamp), camera_(camera), orb_(orb) {}
+
   long id_;
   double timestamp_;
   PinholeCamera camera_;

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "motslam/map/frame.h"
@@ -14,7 +15,6 @@
 namespace motslam {
 
 class KeyFrame {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   KeyFrame(long id, const Frame& frame)
       : id_(id), frame_id_(frame.id()), T_cw_(frame.T_cw()), frame_(frame) {}
@@ -64,7 +64,13 @@ class KeyFrame {
   bool bad() const { return bad_; }
   void set_bad() { bad_ = true; }
 
+  /// Archive (io/system_archive.h; a table entry of map/archive_refs.h).
+  void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  static std::shared_ptr<KeyFrame> load(ArchiveReader& r, const ArchiveLoadRefs& refs);
+
  private:
+  KeyFrame(long id, long frame_id, const SE3& T_cw, std::optional<Frame> frame)
+      : id_(id), frame_id_(frame_id), T_cw_(T_cw), frame_(std::move(frame)) {}
   [[noreturn]] void throw_released() const;
 
   long id_;

@@ -13,8 +13,12 @@
 
 namespace motslam {
 
+class ArchiveLoadRefs;
+class ArchiveReader;
+class ArchiveSaveRefs;
+class ArchiveWriter;
+
 class Map {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit Map(int covisibility_min_weight = 15) : min_weight_(covisibility_min_weight) {}
 
@@ -56,6 +60,11 @@ class Map {
   int num_keyframes() const { return static_cast<int>(keyframes_.size()); }
   int num_points() const { return static_cast<int>(points_.size()); }
   int covisibility_min_weight() const { return min_weight_; }
+
+  /// Archive (io/system_archive.h): ids and the keyframes and points by table index. load
+  /// replaces the content, and checks every loaded point's observations against it.
+  void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  void load(ArchiveReader& r, const ArchiveLoadRefs& refs);
 
  private:
   int min_weight_;

@@ -5,14 +5,17 @@
 // predict its scale, and the found / visible counters that cull unreliable points.
 
 #include <map>
+#include <memory>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 namespace motslam {
 
+class ArchiveReader;
+class ArchiveWriter;
+
 class MapPoint {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   MapPoint(long id, const Eigen::Vector3d& p_w, long first_keyframe_id, long first_frame_id)
       : id_(id), p_w_(p_w), first_keyframe_id_(first_keyframe_id),
@@ -65,6 +68,10 @@ class MapPoint {
   /// Bookkeeping of the tracker so that a point enters a frame's local map once.
   long last_local_map_frame = -1;
   long last_seen_frame = -1;
+
+  /// Archive (io/system_archive.h; a table entry of map/archive_refs.h).
+  void save(ArchiveWriter& w) const;
+  static std::shared_ptr<MapPoint> load(ArchiveReader& r);
 
  private:
   long id_;

@@ -19,6 +19,9 @@
 
 namespace motslam {
 
+class ArchiveReader;
+class ArchiveWriter;
+
 /// A foreground map point: fixed in its object's frame (p_o), with a representative descriptor
 /// and the keyframes that observe it.
 struct ObjectPoint {
@@ -32,6 +35,10 @@ struct ObjectPoint {
   int visible = 0;                        ///< frames where it was projected inside the image
   int found = 0;                          ///< frames where it was matched and an inlier
   bool bad = false;
+
+  /// Archive (io/system_archive.h).
+  void save(ArchiveWriter& w) const;
+  static ObjectPoint load(ArchiveReader& r);
 };
 
 /// Where a frame's object pose came from.
@@ -69,13 +76,16 @@ struct ObjectState {
   std::map<long, std::shared_ptr<ObjectPoint>> points;
   /// Points matched (and inliers) in the current frame.
   int num_tracked_points = 0;
+
+  /// Archive (io/system_archive.h).
+  void save(ArchiveWriter& w) const;
+  static ObjectState load(ArchiveReader& r);
 };
 
 /// Owns the objects and their points, hands out point ids, and keeps the object co-visibility
 /// graph. Ordered containers throughout, so iteration (and so the optimisation) is
 /// deterministic.
 class ObjectMap {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// The object of track `track_id`, or null.
   ObjectState* find(int track_id);
@@ -105,6 +115,10 @@ class ObjectMap {
   const std::map<int, ObjectState>& objects() const { return objects_; }
   std::map<int, ObjectState>& objects() { return objects_; }
   int num_points() const;
+
+  /// Archive (io/system_archive.h); load replaces the content.
+  void save(ArchiveWriter& w) const;
+  void load(ArchiveReader& r);
 
  private:
   std::map<int, ObjectState> objects_;

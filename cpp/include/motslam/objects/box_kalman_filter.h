@@ -20,8 +20,10 @@
 
 namespace motslam {
 
+class ArchiveReader;
+class ArchiveWriter;
+
 class BoxKalmanFilter {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   using State = Eigen::Matrix<double, 7, 1>;
   using Covariance = Eigen::Matrix<double, 7, 7>;
@@ -49,6 +51,10 @@ class BoxKalmanFilter {
   static const Eigen::Matrix4d& R();
   static const Covariance& Q();
   static const Covariance& P0();
+
+  /// Archive (io/system_archive.h): the state and covariance.
+  void save(ArchiveWriter& w) const;
+  static BoxKalmanFilter load(ArchiveReader& r);
 
  private:
   State x_;

@@ -56,6 +56,10 @@ struct ObjectFrameResult {
   /// point id -> keypoint index.
   std::vector<std::pair<long, int>> inliers;
   int num_matches = 0;  ///< descriptor matches before the pose optimisation
+
+  /// Archive (io/system_archive.h).
+  void save(ArchiveWriter& w) const;
+  static ObjectFrameResult load(ArchiveReader& r);
 };
 
 /// Component-wise median of measured sizes (zero when there are none).
@@ -85,7 +89,6 @@ SE3 fuse_detection_centre(const SE3& T_wo_points, int num_points, const SE3& T_w
                           double points_sigma_scale = 1.0);
 
 class ObjectTracker {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `objects` must outlive the tracker.
   ObjectTracker(const Config& config, ObjectMap& objects);
@@ -139,6 +142,11 @@ class ObjectTracker {
   long last_frame_id() const { return frame_id_; }
   /// Points created by the last process_keyframe.
   int last_created_points() const { return created_points_; }
+
+  /// Archive (io/system_archive.h): the per-frame state, not the settings (the ObjectMap is
+  /// its owner's to save).
+  void save(ArchiveWriter& w) const;
+  void load(ArchiveReader& r);
 
  private:
   /// Projection search of `object`'s points into `frame` at T_co; fills `matches` (point,

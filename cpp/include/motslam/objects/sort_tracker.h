@@ -82,10 +82,13 @@ struct Track {
   int hit_streak = 0;         ///< matched detections in a row up to the last frame
   int age = 0;                ///< frames since creation
   int time_since_update = 0;  ///< frames since its last detection (0 = this frame)
+
+  /// Archive (io/system_archive.h).
+  void save(ArchiveWriter& w) const;
+  static Track load(ArchiveReader& r);
 };
 
 class SortTracker {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   using Boxes = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
 
@@ -108,11 +111,18 @@ class SortTracker {
   /// Updates since construction or reset().
   long frame_count() const { return frame_count_; }
 
+  /// Archive (io/system_archive.h): the tracks and counters, not the settings.
+  void save(ArchiveWriter& w) const;
+  void load(ArchiveReader& r);
+
  private:
   struct Entry {
     Track track;
     BoxKalmanFilter filter;
     bool was_confirmed;
+
+    void save(ArchiveWriter& w) const;
+    static Entry load(ArchiveReader& r);
   };
 
   SortConfig config_;

@@ -17,6 +17,7 @@
 // On held-out seeds it lifts the system's pooled AP_bv and AP_3D by several points, to above the
 // raw detections'; the gate, the speed bound and the information weighting each measured better
 // than their alternatives (docs/experiments.md, Standing-object fusion).
+#include <cstddef>
 #include <deque>
 #include <map>
 #include <optional>
@@ -25,6 +26,9 @@
 #include <Eigen/Core>
 
 namespace motslam {
+
+class ArchiveReader;
+class ArchiveWriter;
 
 /// The sd (m) of a 3D detection's centre along its viewing ray and across it at `range`:
 /// depth_sigma * range, and lateral_ratio of that across, each at least min_sigma. Shared by
@@ -51,7 +55,6 @@ struct StandingObjectFusionOptions {
 };
 
 class StandingObjectFusion {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit StandingObjectFusion(
       const StandingObjectFusionOptions& options = StandingObjectFusionOptions())
@@ -76,11 +79,19 @@ class StandingObjectFusion {
   void clear() { history_.clear(); }
   const StandingObjectFusionOptions& options() const { return options_; }
 
+  /// Archive (io/system_archive.h): the detections, not the options.
+  void save(ArchiveWriter& w) const;
+  void load(ArchiveReader& r);
+
  private:
   struct Sample {
     double t;
     Eigen::Vector3d centre;
     Eigen::Vector3d camera;
+
+    static constexpr std::size_t kBytes = 7 * 8;  // in a file
+    void save(ArchiveWriter& w) const;
+    static Sample load(ArchiveReader& r);
   };
   /// The information-weighted mean of `samples` seen from camera_w and its information matrix.
   std::pair<Eigen::Vector3d, Eigen::Matrix3d> fuse(const std::deque<Sample>& samples,

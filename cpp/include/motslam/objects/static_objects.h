@@ -8,6 +8,7 @@
 // positions come from the object's foreground points (ObjectPoseSource kPoints / kOptimized),
 // whose cloud carries the depth map's scale error e (a few per cent): a static object then seems
 // to move by about e times the camera's own speed, so the bound is relative to it as well.
+#include <cstddef>
 #include <deque>
 #include <map>
 #include <set>
@@ -15,6 +16,9 @@
 #include <Eigen/Core>
 
 namespace motslam {
+
+class ArchiveReader;
+class ArchiveWriter;
 
 struct StaticObjectOptions {
   double window_seconds = 1.0;  ///< positions older than this are forgotten
@@ -24,7 +28,6 @@ struct StaticObjectOptions {
 };
 
 class StaticObjectClassifier {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   explicit StaticObjectClassifier(const StaticObjectOptions& options = StaticObjectOptions())
       : options_(options) {}
@@ -41,11 +44,19 @@ class StaticObjectClassifier {
   bool is_static(int track_id) const;
   const StaticObjectOptions& options() const { return options_; }
 
+  /// Archive (io/system_archive.h): the positions, not the options.
+  void save(ArchiveWriter& w) const;
+  void load(ArchiveReader& r);
+
  private:
   struct Sample {
     double t;
     Eigen::Vector3d object;
     Eigen::Vector3d camera;
+
+    static constexpr std::size_t kBytes = 7 * 8;  // in a file
+    void save(ArchiveWriter& w) const;
+    static Sample load(ArchiveReader& r);
   };
   StaticObjectOptions options_;
   std::map<int, std::deque<Sample>> history_;

@@ -17,6 +17,11 @@
 
 namespace motslam {
 
+class ArchiveLoadRefs;
+class ArchiveReader;
+class ArchiveSaveRefs;
+class ArchiveWriter;
+
 /// What the last LocalMapper::process call did.
 struct LocalMappingStats {
   int local_keyframes = 0;    ///< keyframes optimised
@@ -36,10 +41,13 @@ struct LocalMappingStats {
   int object_ba_points = 0;        ///< foreground points optimised
   int object_ba_observations = 0;  ///< foreground observations (e_fg residuals)
   int object_ba_outliers = 0;      ///< foreground observations erased after the BA
+
+  /// Archive (io/system_archive.h; local_mapper_archive.cc).
+  void save(ArchiveWriter& w) const;
+  static LocalMappingStats load(ArchiveReader& r);
 };
 
 class LocalMapper {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `map` (and `objects`, when given) must outlive the mapper. With `objects` in kMotslam mode
   /// and config.object_ba, the local BA is the object local BA (object_bundle_adjustment.h).
@@ -51,6 +59,10 @@ class LocalMapper {
   void process(const std::shared_ptr<KeyFrame>& kf);
 
   const LocalMappingStats& last_stats() const { return stats_; }
+
+  /// Archive (io/system_archive.h; local_mapper_archive.cc): the state, not the settings.
+  void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  void load(ArchiveReader& r, const ArchiveLoadRefs& refs);
 
   /// The local BA alone: `kf` and its best covisible keyframes free (up to
   /// max_local_keyframes_ba), the other keyframes observing their points fixed, as is the

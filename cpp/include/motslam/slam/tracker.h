@@ -53,8 +53,12 @@ struct TrackResult {
   bool prior_rejected = false;
 };
 
+class ArchiveLoadRefs;
+class ArchiveReader;
+class ArchiveSaveRefs;
+class ArchiveWriter;
+
 class Tracker {
-  friend class SystemArchive;  // save / load (system_archive.h)
  public:
   /// `map` must outlive the tracker.
   Tracker(const Config& config, Map& map);
@@ -70,6 +74,10 @@ class Tracker {
   TrackingState state() const { return state_; }
   /// The keyframe sharing most points with the last frame (null before initialisation).
   const std::shared_ptr<KeyFrame>& reference_keyframe() const { return reference_kf_; }
+
+  /// Archive (io/system_archive.h; tracker_archive.cc): the tracking state, not the settings.
+  void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
+  void load(ArchiveReader& r, const ArchiveLoadRefs& refs);
 
  private:
   /// Frames while no map exists (first initialisation or a kMono re-initialisation).
