@@ -89,26 +89,30 @@ void Frame::save_features(ArchiveWriter& w) const {
   for (const float d : depth_) w.f32(d);
 }
 
-Frame Frame::load_features(ArchiveReader& r, const PinholeCamera& camera, const OrbConfig& orb) {
+Frame Frame::load_features(ArchiveReader& r, const PinholeCamera& config_camera,
+                           const OrbConfig& config_orb) {
   const long id = r.i64("frame id");
   const double timestamp = r.f64("frame timestamp");
-  const PinholeCamera c = load_camera(r);  // before the ORB settings (argument order is free)
-  Frame f(id, timestamp, c, load_orb(r));
-  if (c.width() != camera.width() || c.height() != camera.height() || c.fx() != camera.fx() ||
-      c.fy() != camera.fy() || c.cx() != camera.cx() || c.cy() != camera.cy()) {
+  const PinholeCamera camera = load_camera(r);
+  const OrbConfig orb = load_orb(r);
+  const PinholeCamera& expected = config_camera;
+  if (camera.width() != expected.width() || camera.height() != expected.height() ||
+      camera.fx() != expected.fx() || camera.fy() != expected.fy() ||
+      camera.cx() != expected.cx() || camera.cy() != expected.cy()) {
     r.fail("frame camera", "differs from the config's camera");
   }
-  if (f.orb_.n_levels != orb.n_levels || f.orb_.scale_factor != orb.scale_factor) {
+  if (orb.n_levels != config_orb.n_levels || orb.scale_factor != config_orb.scale_factor) {
     r.fail("frame ORB settings", "differ from the config's");
   }
+  Frame f(id, timestamp, camera, orb);
   const std::size_t n = r.count("keypoints", kKeypointBytes);
   f.keypoints_.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
     const cv::KeyPoint kp = load_keypoint(r);
-    const bool inside = kp.pt.x >= 0.0f && kp.pt.x < static_cast<float>(c.width()) &&
-                        kp.pt.y >= 0.0f && kp.pt.y < static_cast<float>(c.height());
+    const bool inside = kp.pt.x >= 0.0f && kp.pt.x < static_cast<float>(camera.width()) &&
+                        kp.pt.y >= 0.0f && kp.pt.y < static_cast<float>(camera.height());
     if (!inside || !(kp.size > 0.0f) || !std::isfinite(kp.size) || !std::isfinite(kp.angle) ||
-        kp.octave < 0 || kp.octave >= f.orb_.n_levels) {
+        kp.octave < 0 || kp.octave >= orb.n_levels) {
       r.fail("keypoints", "a keypoint outside the image or with an invalid size, angle or "
                           "octave");
     }
@@ -124,7 +128,7 @@ Frame Frame::load_features(ArchiveReader& r, const PinholeCamera& camera, const 
   f.depth_.resize(n);
   for (std::size_t k = 0; k < n; ++k) f.depth_[k] = r.f32("keypoint depths");
   try {
-    f.grid_ = std::make_shared<const KeypointGrid>(f.keypoints_, c.width(), c.height());
+    f.grid_ = std::make_shared<const KeypointGrid>(f.keypoints_, camera.width(), camera.height());
   } catch (const std::invalid_argument& e) {
     r.fail("keypoints", e.what());
   }
