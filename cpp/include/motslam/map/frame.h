@@ -84,10 +84,11 @@ class Frame {
   /// Archive (io/system_archive.h): the features (id, time, camera, ORB settings, keypoints,
   /// descriptors, depths), stored once for all copies of a frame (map/archive_refs.h), and
   /// the rest (labels, map points, outlier flags, pose) with each copy. load_features throws
-  /// ArchiveError for features that do not fit `camera` and `orb` (the engine indexes images,
-  /// grids and levels with them unchecked); the grid is rebuilt from the keypoints.
+  /// ArchiveError for features that do not fit the config's camera and ORB levels (the engine
+  /// indexes images, grids and levels with them unchecked); the grid is rebuilt from them.
   void save_features(ArchiveWriter& w) const;
-  static Frame load_features(ArchiveReader& r, const PinholeCamera& camera, const OrbConfig& orb);
+  static Frame load_features(ArchiveReader& r, const PinholeCamera& config_camera,
+                             const OrbConfig& config_orb);
   void save(ArchiveWriter& w, ArchiveSaveRefs& refs) const;
   static Frame load(ArchiveReader& r, const ArchiveLoadRefs& refs);
   /// Whether there is a frame, then save().
