@@ -211,21 +211,26 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
     p = sub.add_parser(
         "run",
-        help="run the SLAM system over a sequence, a KITTI drive or a folder of images",
+        help="run the SLAM system over a sequence, a KITTI drive, a folder of images or a video",
         description="Run motslam over SOURCE and write into --out: trajectory.txt (TUM, camera "
         "to world), trajectory_kitti.txt, states.txt, map_points.txt, config.yaml, run.json "
         "and, when the source has ground truth, ground_truth/ and metrics.json (printed). "
         "SOURCE is a motslam sequence folder (image_02/ + calib.txt; one holding only those "
         "runs monocular with no detections), a KITTI raw drive (image_02/data, oxts/data, "
         "calib_*.txt beside it or in its parent), a KITTI tracking folder "
-        "(training/image_02/SEQ with --seq) or, with --intrinsics, a folder of images.",
+        "(training/image_02/SEQ with --seq) or, with --intrinsics, a folder of images or a "
+        "video file. Every front-end runs on every source. Bad detections are repaired or "
+        "dropped and counted, a frame that cannot be read is skipped (its pose predicted at "
+        "constant velocity, 'skipped' in states.txt); the counts are printed and kept in "
+        "run.json.",
     )
     p.add_argument(
         "source",
         type=Path,
         nargs="?",
         default=None,
-        help="sequence folder, KITTI raw drive, KITTI tracking folder or folder of images",
+        help="sequence folder, KITTI raw drive, KITTI tracking folder, folder of images or "
+        "video file (.mp4, .mkv, .avi, ...)",
     )
     p.add_argument("--out", required=True, type=Path, help="output folder (created)")
     p.add_argument(
@@ -239,17 +244,51 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--intrinsics",
         default=None,
         metavar="FX,FY,CX,CY",
-        help="pinhole intrinsics in pixels of a folder of images, e.g. 718.9,718.9,607.2,185.2",
+        help="pinhole intrinsics in pixels of a folder of images or a video, e.g. "
+        "718.9,718.9,607.2,185.2",
     )
     p.add_argument("--seq", default=None, help="KITTI tracking sequence number, e.g. 0003")
     p.add_argument(
         "--frontend",
-        choices=(*FRONTENDS, "neural"),
+        choices=FRONTENDS,
         default=None,
-        help="per-frame inputs of a sequence folder: oracle (ground truth degraded to network "
-        "error levels), precomputed (real detections of a replay sequence), neural (Mask R-CNN, "
-        "DD3D and BTS on the CPU, checkpoints from --weights), none (images only); default: "
-        "oracle where the sequence has ground truth, else none. Other sources give images only",
+        help="per-frame inputs, on any source: oracle (ground-truth objects or depth degraded "
+        "to network error levels; sources with such ground truth), precomputed (detections "
+        "from --detections, or a replay sequence's own), neural (Mask R-CNN, DD3D and BTS on "
+        "the CPU, checkpoints from --weights), none (images only); default: oracle where a "
+        "sequence folder has ground truth, else none",
+    )
+    p.add_argument(
+        "--detections",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="--frontend precomputed: a KITTI tracking result file, a folder of KITTI object "
+        "NNNNNN.txt files, or a replay detections/ folder (formats in the README)",
+    )
+    p.add_argument(
+        "--masks",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="--frontend precomputed: instance masks, a folder of KITTI-MOTS NNNNNN.png or a "
+        "COCO RLE .json (pycocotools); each goes to the detection its box overlaps best",
+    )
+    p.add_argument(
+        "--detections-camera",
+        type=int,
+        choices=(0, 2),
+        default=0,
+        help="camera the 3D boxes of --detections are in: 0 (KITTI's files, moved into the "
+        "camera with the calib; default) or 2 (already the camera's frame)",
+    )
+    p.add_argument(
+        "--calib",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="KITTI calib file to move camera-0 boxes of --detections with (default: the "
+        "source's calib)",
     )
     p.add_argument(
         "--weights",
@@ -281,8 +320,10 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="settings file (.yaml or .json, as the config.yaml a run writes); keys left out "
         "keep their defaults; the camera always comes from the source",
     )
-    p.add_argument("--start", type=int, default=0, help="first frame (default 0)")
-    p.add_argument("--end", type=int, default=None, help="frame to stop before (default: all)")
+    p.add_argument("--start", type=int, default=0, help="first frame (default 0; video too)")
+    p.add_argument(
+        "--end", type=int, default=None, help="frame to stop before (default: all; video too)"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the oracle's noise")
     p.add_argument(
         "--rerun",
@@ -303,7 +344,7 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def _cmd_run(args: argparse.Namespace) -> int:
     from motslam.config_file import load_config
     from motslam.eval import format_metrics
-    from motslam.run import describe_source, open_source, run_loader
+    from motslam.run import describe_source, format_repairs, open_source, run_loader
 
     if args.images is not None:
         if args.source is not None:
@@ -321,15 +362,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
         config = load_config(args.config)
         if mode is None and _file_sets(args.config, "mode"):
             mode = config.mode
+    options: dict[str, object] = {}
+    if args.detections is not None or args.masks is not None:
+        options.update(
+            detections=args.detections,
+            masks=args.masks,
+            detections_camera=args.detections_camera,
+            calib=args.calib,
+        )
     if args.frontend == "neural":
-        from motslam.run import open_neural_source
-
         if args.weights is None:
             raise ValueError("weights: --frontend neural needs --weights DIR (a checkpoint folder)")
         networks = [n.strip() for n in args.networks.split(",") if n.strip()]
-        loader = open_neural_source(source, args.weights, networks)
-    else:
-        loader = open_source(source, args.frontend, args.seed, args.seq, args.intrinsics)
+        options.update(weights=args.weights, networks=networks)
+    loader = open_source(source, args.frontend, args.seed, args.seq, args.intrinsics, **options)
     on_step = None
     logger = None
     if args.rerun is not None:
@@ -337,7 +383,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         logger = RerunLogger(args.rerun, loader.camera, name=loader.name)
         on_step = logger.on_step
-    info = describe_source(source, args.seed, args.seq, args.intrinsics)
+    info = describe_source(source, args.seed, args.seq, args.intrinsics, **options)
     try:
         result = run_loader(
             loader,
@@ -360,6 +406,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"tracked {len(result.T_wc)} of {len(result.states)} frames ({lost} lost), "
         f"{fps:.1f} frames/s in step"
     )
+    print(format_repairs(result))
     print(f"wrote {result.out_dir}")
     if logger is not None:
         print(f"wrote rerun recording {args.rerun}")

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from motslam.frame import Detections
+import numpy as np
+
 from motslam.frontends.base import Frontend
+from motslam.frontends.repair import RawDetections
 
 
 class ImagesOnlyFrontend(Frontend):
@@ -12,5 +14,5 @@ class ImagesOnlyFrontend(Frontend):
     def depth(self, i: int) -> None:
         return None
 
-    def detections(self, i: int) -> Detections:
-        return Detections()
+    def raw_detections(self, i: int) -> RawDetections:
+        return RawDetections(np.zeros((0, 4)), np.zeros(0), np.zeros(0, np.int32))

@@ -34,6 +34,7 @@ from scipy.optimize import linear_sum_assignment
 from motslam._core import PinholeCamera, project_box3d
 from motslam.frame import Detections
 from motslam.frontends.boxes import box_iou, greedy_pairs
+from motslam.frontends.repair import RawDetections
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -130,7 +131,9 @@ def merge_detections(
     camera: PinholeCamera,
     config: MergeConfig | None = None,
 ) -> Detections:
-    """The merged :class:`~motslam.frame.Detections` of one frame (module docstring).
+    """The merged :class:`~motslam.frame.Detections` of one frame (module docstring), checked
+    strictly (a network output that breaks a rule raises ``ValueError``; the neural front-end
+    repairs :func:`merge_raw_detections` instead).
 
     Args:
         instances: 2D instance detections (boxes, scores, labels, masks (N, H, W)), or None.
@@ -138,6 +141,32 @@ def merge_detections(
         camera: the frame's camera (projection of the 3D boxes, image size).
         config: thresholds and matching method.
     """
+    raw = merge_raw_detections(instances, detections3d, camera, config)
+    masks = np.zeros((0, 0, 0), dtype=bool)
+    if raw.masks is not None:
+        h, w = int(camera.height), int(camera.width)
+        masks = np.zeros((len(raw.masks), h, w), dtype=bool)
+        for k, m in enumerate(raw.masks):
+            if m is not None:
+                masks[k] = m
+    return Detections(
+        boxes=np.asarray(raw.boxes),
+        scores=np.asarray(raw.scores),
+        labels=np.asarray(raw.labels),
+        masks=masks,
+        boxes3d=np.asarray(raw.boxes3d),
+    )
+
+
+def merge_raw_detections(
+    instances: InstanceDetections2D | None,
+    detections3d: Detections3DLike | None,
+    camera: PinholeCamera,
+    config: MergeConfig | None = None,
+) -> RawDetections:
+    """:func:`merge_detections` before any check: rows as the networks gave them, for the
+    lenient layer (:func:`motslam.frontends.repair.repair_detections`). Rows without a mask
+    (unmatched 3D detections) have ``None`` masks."""
     cfg = config if config is not None else MergeConfig()
     w, h = int(camera.width), int(camera.height)
 
@@ -154,7 +183,7 @@ def merge_detections(
 
     if instances is None:
         order = visible3[np.argsort(-s3[visible3], kind="stable")]
-        return Detections(
+        return RawDetections(
             boxes=p3[order].reshape(-1, 4),
             scores=s3[order],
             labels=l3[order].astype(np.int32),
@@ -181,16 +210,17 @@ def merge_detections(
         boxes3d[a] = b3[visible3[j]]
         matched3.add(int(visible3[j]))
 
-    boxes, scores, labels, masks = b2, s2, l2, m2
+    boxes, scores, labels = b2, s2, l2
+    masks: list[npt.NDArray[np.bool_] | None] = list(m2)
     if cfg.keep_unmatched_3d:
         extra = [int(j) for j in visible3 if int(j) not in matched3]
         extra = sorted(extra, key=lambda j: -s3[j])
         boxes = np.concatenate([b2, p3[extra].reshape(-1, 4)])
         scores = np.concatenate([s2, s3[extra]])
         labels = np.concatenate([l2, l3[extra]])
-        masks = np.concatenate([m2, np.zeros((len(extra), h, w), dtype=bool)])
+        masks += [None] * len(extra)
         boxes3d = np.concatenate([boxes3d, b3[extra].reshape(-1, 7)])
-    return Detections(
+    return RawDetections(
         boxes=boxes,
         scores=scores,
         labels=labels.astype(np.int32),

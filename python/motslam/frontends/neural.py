@@ -17,20 +17,23 @@ import os
 import time
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from motslam.data import Sequence
-from motslam.frame import Detections
 from motslam.frontends.base import Frontend
 from motslam.frontends.merge import (
     Detections3DLike,
     InstanceDetections2D,
     MergeConfig,
-    merge_detections,
+    merge_raw_detections,
 )
+from motslam.frontends.repair import RawDetections
+
+if TYPE_CHECKING:
+    from motslam.loaders.base import Loader
 
 #: Checkpoint file name of each network in a weights folder.
 WEIGHT_FILES: dict[str, str] = {
@@ -71,8 +74,9 @@ class NeuralFrontend(Frontend):
     """Per-frame :class:`~motslam.frame.FrameInput` from the networks' outputs.
 
     Args:
-        sequence: a :class:`~motslam.data.Sequence` or the path of a sequence folder (only its
-            images, calib and times are used).
+        sequence: the frames: any :class:`~motslam.loaders.Loader` (sequence folder, KITTI
+            raw or tracking, image folder, video), a :class:`~motslam.data.Sequence` or the
+            path of a sequence folder (only images, camera and times are used).
         maskrcnn: 2D instance detector with ``.detect(image)``, or None.
         dd3d: 3D detector with ``.detect(image, K)``, or None.
         bts: depth network with ``.predict(image, focal)``, or None.
@@ -85,15 +89,14 @@ class NeuralFrontend(Frontend):
 
     def __init__(
         self,
-        sequence: Sequence | str | os.PathLike[str],
+        sequence: Loader | Sequence | str | os.PathLike[str],
         maskrcnn: InstanceDetector | None = None,
         dd3d: BoxDetector3D | None = None,
         bts: DepthPredictor | None = None,
         device: str = "cpu",
         merge: MergeConfig | None = None,
     ) -> None:
-        seq = sequence if isinstance(sequence, Sequence) else Sequence(sequence)
-        super().__init__(seq)
+        super().__init__(sequence)
         for name, net, method in (
             ("maskrcnn", maskrcnn, "detect"),
             ("dd3d", dd3d, "detect"),
@@ -109,16 +112,15 @@ class NeuralFrontend(Frontend):
         self.bts = bts
         self.device = device
         self.merge = merge if merge is not None else MergeConfig()
-        self.camera = seq.camera
-        self.K = np.asarray(seq.K, dtype=np.float64)
+        self.K = np.asarray(self.camera.K(), dtype=np.float64)
         self.timings_ms: dict[str, list[float]] = {name: [] for name in NETWORKS}
-        self._cached: tuple[int, npt.NDArray[np.float32] | None, Detections] | None = None
+        self._cached: tuple[int, npt.NDArray[np.float32] | None, RawDetections] | None = None
 
     @classmethod
     def from_weights(
         cls,
         weights_dir: str | os.PathLike[str],
-        sequence: Sequence | str | os.PathLike[str],
+        sequence: Loader | Sequence | str | os.PathLike[str],
         *,
         networks: Iterable[str] = NETWORKS,
         device: str = "cpu",
@@ -173,10 +175,10 @@ class NeuralFrontend(Frontend):
         self.timings_ms[name].append(1000.0 * (time.perf_counter() - start))
         return out
 
-    def _run(self, i: int) -> tuple[npt.NDArray[np.float32] | None, Detections]:
+    def _run(self, i: int) -> tuple[npt.NDArray[np.float32] | None, RawDetections]:
         if self._cached is not None and self._cached[0] == i:
             return self._cached[1], self._cached[2]
-        image = _rgb(self.sequence.image(i))
+        image = _rgb(self.source.image(i))
         height, width = image.shape[:2]
         depth: npt.NDArray[np.float32] | None = None
         if self.bts is not None:
@@ -194,7 +196,7 @@ class NeuralFrontend(Frontend):
         boxes3d = None
         if self.dd3d is not None:
             boxes3d = self._timed("dd3d", self.dd3d.detect, image, self.K)
-        detections = merge_detections(instances, boxes3d, self.camera, self.merge)
+        detections = merge_raw_detections(instances, boxes3d, self.camera, self.merge)
         self._cached = (i, depth, detections)
         return depth, detections
 
@@ -202,6 +204,6 @@ class NeuralFrontend(Frontend):
         """BTS's depth of frame ``i`` (None without BTS)."""
         return self._run(i)[0]
 
-    def detections(self, i: int) -> Detections:
-        """The merged detections of frame ``i``."""
+    def raw_detections(self, i: int) -> RawDetections:
+        """The merged detections of frame ``i`` (before the lenient layer)."""
         return self._run(i)[1]

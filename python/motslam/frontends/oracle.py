@@ -9,12 +9,13 @@ dilated masks and range-dependent 3D errors. See :mod:`motslam.frontends.noise`.
 from __future__ import annotations
 
 import math
+import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from motslam.data import Sequence, TrackingLabels, decode_instances
-from motslam.frame import Detections
 from motslam.frontends.base import Frontend
 from motslam.frontends.noise import (
     STREAM_FALSE_POSITIVE,
@@ -26,8 +27,12 @@ from motslam.frontends.noise import (
     make_track_noise,
     morph_mask,
 )
+from motslam.frontends.repair import RawDetections, crop_to_box
 from motslam.geometry import wrap_angle
 from motslam.labels import CLASS_IDS, MOTS_IGNORE
+
+if TYPE_CHECKING:
+    from motslam.loaders.base import Loader
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -47,8 +52,10 @@ class OracleFrontend(Frontend):
     """Per-frame :class:`~motslam.frame.FrameInput` from a sequence's ground truth, degraded.
 
     Args:
-        sequence: a sequence folder with ``label_02.txt`` (objects), ``depth/`` (depth) and
-            ``instances/`` (masks); a missing part gives no depth / no detections / no masks.
+        sequence: the frames: any :class:`~motslam.loaders.Loader` (or a :class:`Sequence`)
+            whose ground truth gives the objects (``gt_labels``), the depth (``depth(i)``) and
+            the masks (``instances(i)``); a missing part gives no depth / no detections / no
+            masks (keypoints are then labelled by box).
         noise: the degradation parameters (:meth:`OracleNoise.off` for exact ground truth).
         seed: every random draw is a function of (seed, track, frame), so outputs are the
             same for a seed whatever the order frames are accessed in.
@@ -58,14 +65,19 @@ class OracleFrontend(Frontend):
     positives (class Car, mask = their box minus the pixels of labelled objects, no 3D box).
     """
 
-    def __init__(self, sequence: Sequence, noise: OracleNoise | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        sequence: Loader | Sequence | str | os.PathLike[str],
+        noise: OracleNoise | None = None,
+        seed: int = 0,
+    ) -> None:
         if int(seed) < 0:
             raise ValueError(f"seed: expected a non-negative integer, got {seed}")
         super().__init__(sequence)
         self.noise = noise if noise is not None else OracleNoise()
         self.seed = int(seed)
-        self._width, self._height = sequence.image_size
-        self._labels = tracked_labels(sequence.labels)
+        self._width, self._height = int(self.camera.width), int(self.camera.height)
+        self._labels = tracked_labels(self.source.gt_labels)
         self._tracks: dict[int, TrackNoise] = {}
         self._depth_field: DepthErrorField | None = None
         depth = self.noise.depth
@@ -78,7 +90,7 @@ class OracleFrontend(Frontend):
 
     def depth(self, i: int) -> npt.NDArray[np.float32] | None:
         """The degraded depth of frame ``i`` (None when the sequence has no depth)."""
-        gt = self.sequence.depth(i)
+        gt = self.source.depth(i)
         if gt is None:
             return None
         params = self.noise.depth
@@ -104,11 +116,12 @@ class OracleFrontend(Frontend):
         self._tracks[track_id] = noise
         return noise
 
-    def detections(self, i: int) -> Detections:
-        """The degraded detections of frame ``i``."""
+    def raw_detections(self, i: int) -> RawDetections:
+        """The degraded detections of frame ``i`` (no masks when the source has no instance
+        maps: the engine then labels keypoints by box)."""
         noise = self.noise
         rows = self._labels.for_frame(i)
-        ids = self.sequence.instances(i)
+        ids = self.source.instances(i)
         if ids is not None:
             classes, instances = decode_instances(ids)
             objects = (classes > 0) & (np.asarray(ids) != MOTS_IGNORE)
@@ -116,7 +129,7 @@ class OracleFrontend(Frontend):
         boxes: list[FloatArray] = []
         scores: list[float] = []
         labels: list[int] = []
-        masks: list[npt.NDArray[np.bool_]] = []
+        masks: list[npt.NDArray[np.bool_] | None] = []
         boxes3d: list[FloatArray] = []
         for k in range(len(rows)):
             tid = int(rows.track_id[k])
@@ -148,7 +161,7 @@ class OracleFrontend(Frontend):
             if noise.masks is not None:
                 mask = morph_mask(mask, int(tn.mask_px[i]))
             # Mask R-CNN pastes each mask inside its own box: a noisy box crops its mask.
-            mask = _crop_to_box(mask, box)
+            mask = crop_to_box(mask, box)
             box3d = self._degrade_box3d(rows.boxes3d[k], tn, i)
             boxes.append(box)
             scores.append(score)
@@ -158,11 +171,11 @@ class OracleFrontend(Frontend):
         self._add_false_positives(i, ids, boxes, scores, labels, masks, boxes3d)
         order = np.argsort(-np.asarray(scores, dtype=np.float64), kind="stable")
         n = len(boxes)
-        return Detections(
+        return RawDetections(
             boxes=np.asarray(boxes, dtype=np.float64).reshape(n, 4)[order],
             scores=np.asarray(scores, dtype=np.float64).reshape(n)[order],
             labels=np.asarray(labels, dtype=np.int32).reshape(n)[order],
-            masks=np.asarray(masks, dtype=bool).reshape(n, h, w)[order],
+            masks=None if ids is None else [masks[k] for k in order],
             boxes3d=np.asarray(boxes3d, dtype=np.float64).reshape(n, 7)[order],
         )
 
@@ -190,7 +203,7 @@ class OracleFrontend(Frontend):
         boxes: list[FloatArray],
         scores: list[float],
         labels: list[int],
-        masks: list[npt.NDArray[np.bool_]],
+        masks: list[npt.NDArray[np.bool_] | None],
         boxes3d: list[FloatArray],
     ) -> None:
         fp = self.noise.false_positives
@@ -222,15 +235,5 @@ class OracleFrontend(Frontend):
             boxes.append(box)
             scores.append(score)
             labels.append(CLASS_IDS["Car"])
-            masks.append(mask)
+            masks.append(mask if mask.any() else None)  # wholly on objects: no mask
             boxes3d.append(np.full(7, np.nan))
-
-
-def _crop_to_box(mask: npt.NDArray[np.bool_], box: FloatArray) -> npt.NDArray[np.bool_]:
-    """``mask`` without its pixels outside ``box`` (x1 y1 x2 y2, pixel edges)."""
-    h, w = mask.shape
-    u0, v0 = max(int(np.floor(box[0])), 0), max(int(np.floor(box[1])), 0)
-    u1, v1 = min(int(np.ceil(box[2])), w), min(int(np.ceil(box[3])), h)
-    out = np.zeros_like(mask)
-    out[v0:v1, u0:u1] = mask[v0:v1, u0:u1]
-    return out

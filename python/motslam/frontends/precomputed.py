@@ -1,4 +1,12 @@
-"""The precomputed front-end: replays real detector outputs stored with a replay sequence.
+"""The precomputed front-end: detections computed beforehand, read from files.
+
+Any source (:mod:`motslam.loaders`) takes detections from ``detections=PATH``
+(:mod:`motslam.data.detection_files`): a KITTI tracking result file, a folder of KITTI object
+``NNNNNN.txt`` files, or a replay ``detections/`` folder; masks optionally from ``masks=PATH``
+(a folder of KITTI-MOTS instance PNGs, or a COCO RLE JSON file), each mask going to the
+detection whose box its own tight box overlaps best (one to one, IoU >= ``mask_iou``). KITTI
+files locate 3D boxes in rectified camera 0 (``detections_camera=0``); they are moved into the
+motslam camera with the source's calib (or ``calib=FILE``), as the replay does.
 
 A ``replay`` sequence (``motslam synth --scenario replay``) renders a real KITTI tracking
 sequence and carries that sequence's real detections, frame ids unchanged (frame ``i`` of the
@@ -31,13 +39,17 @@ Depth is the oracle's: the ground-truth depth degraded by :class:`OracleNoise`'s
 from __future__ import annotations
 
 import math
+import os
+import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from motslam._core import PinholeCamera, project_box3d
+from motslam._core import project_box3d
 from motslam.data import (
+    Calib,
     Sequence,
     TrackingLabels,
     decode_instances,
@@ -47,18 +59,33 @@ from motslam.data import (
     read_pointrcnn_detections,
     read_rrc_detections,
 )
-from motslam.frame import Detections
+from motslam.data.detection_files import (
+    CocoRleMasks,
+    MotsPngMasks,
+    detection_format,
+    open_masks,
+    read_kitti_detections,
+)
 from motslam.frontends.base import Frontend
 from motslam.frontends.boxes import match_boxes
 from motslam.frontends.noise import OracleNoise
 from motslam.frontends.oracle import OracleFrontend, tracked_labels
+from motslam.frontends.repair import RawDetections
 from motslam.labels import CLASS_IDS, MOTS_IGNORE
+
+if TYPE_CHECKING:
+    from motslam.loaders.base import Loader
 
 FloatArray = npt.NDArray[np.float64]
 
 DETECTORS_2D = ("rrc", "pointrcnn")
 DETECTORS_3D = ("pointrcnn", "fcos3d", None)
 DEPTH_MODES = ("oracle", "gt", None)
+
+#: Frames the 3D boxes of a KITTI detection file may be given in.
+DETECTION_CAMERAS = (0, 2)
+#: Bad lines of a detection file named in the warning (the rest are counted).
+_BAD_LINES_SHOWN = 5
 
 #: Measured FCOS3D depth / label depth on KITTI sequence 0002 (``fit_noise``: median 1.52).
 FCOS3D_DEPTH_BIAS = 1.52
@@ -96,26 +123,35 @@ def _read_class_files(folder: Path, names: tuple[str, ...], reader: str) -> Trac
 
 
 class PrecomputedFrontend(Frontend):
-    """Per-frame inputs from the real detections of a replay sequence (module docstring).
+    """Per-frame inputs from detections computed beforehand (module docstring).
 
     Args:
-        sequence: a replay sequence with ``detections/``.
-        detector_2d: ``"rrc"`` (scores 0..1) or ``"pointrcnn"`` (its 2D boxes; its logits
-            mapped to 0..1 by a sigmoid).
-        detector_3d: ``"pointrcnn"``, ``"fcos3d"`` or None (no 3D boxes).
-        depth: ``"oracle"``, ``"gt"`` or None.
+        sequence: the frames: any :class:`~motslam.loaders.Loader` or a
+            :class:`~motslam.data.Sequence` (a replay sequence when ``detections`` is None).
+        detector_2d: replay folders: ``"rrc"`` (scores 0..1) or ``"pointrcnn"`` (its 2D
+            boxes; its logits mapped to 0..1 by a sigmoid).
+        detector_3d: replay folders: ``"pointrcnn"``, ``"fcos3d"`` or None (no 3D boxes).
+        depth: ``"oracle"`` (the source's ground-truth depth degraded; none where the source
+            has no depth), ``"gt"`` or None.
         noise: the oracle noise whose depth model degrades the depth.
         seed: seed of the depth degradation.
         fcos3d_depth_scale: FCOS3D boxes are moved along their viewing ray by this factor
             (1 = as in the file; ``1 / FCOS3D_DEPTH_BIAS`` undoes its measured depth bias).
         box3d_iou: least 2D IoU to attach a 3D detection to a 2D one.
-        mask_iou: least IoU between a detection and a labelled object to take its mask.
-        unmatched_mask: ``"box"`` or ``"empty"`` (module docstring).
+        mask_iou: least IoU between a detection and a mask (or labelled object) to take it.
+        unmatched_mask: replay folders: ``"box"`` or ``"empty"`` (module docstring).
+        detections: a KITTI tracking result file, a KITTI object folder or a replay
+            ``detections/`` folder; default: the sequence's ``detections/``.
+        masks: a KITTI-MOTS PNG folder or a COCO RLE JSON file; default: none (replay
+            folders: the sequence's rendered ``instances/``).
+        detections_camera: the camera a KITTI file's 3D boxes are in (0: KITTI's own files,
+            2: already in the motslam camera's frame).
+        calib: a KITTI calib file to move camera-0 boxes with; default: the source's.
     """
 
     def __init__(
         self,
-        sequence: Sequence,
+        sequence: Loader | Sequence | str | os.PathLike[str],
         detector_2d: str = "rrc",
         detector_3d: str | None = "pointrcnn",
         depth: str | None = "oracle",
@@ -125,6 +161,10 @@ class PrecomputedFrontend(Frontend):
         box3d_iou: float = 0.5,
         mask_iou: float = 0.5,
         unmatched_mask: str = "box",
+        detections: str | os.PathLike[str] | None = None,
+        masks: str | os.PathLike[str] | None = None,
+        detections_camera: int = 0,
+        calib: str | os.PathLike[str] | None = None,
     ) -> None:
         if detector_2d not in DETECTORS_2D:
             raise ValueError(f"detector_2d: expected one of {DETECTORS_2D}, got {detector_2d!r}")
@@ -138,37 +178,81 @@ class PrecomputedFrontend(Frontend):
             raise ValueError(
                 f"fcos3d_depth_scale: expected a positive number, got {fcos3d_depth_scale}"
             )
-        folder = sequence.detections_dir
-        if folder is None:
-            raise ValueError(f"sequence: {sequence.root} has no detections/ folder (not a replay?)")
+        if detections_camera not in DETECTION_CAMERAS:
+            raise ValueError(f"detections_camera: expected 0 or 2, got {detections_camera!r}")
         super().__init__(sequence)
+        if detections is None:
+            seq = self.sequence
+            folder = None if seq is None else seq.detections_dir
+            if folder is None:
+                raise ValueError(
+                    f"detections: {self.source.name} has no detections/ folder (not a replay?); "
+                    "give detections=PATH (a KITTI tracking file, a KITTI object folder)"
+                )
+        else:
+            folder = Path(detections)
+        self.format = detection_format(folder)
         self.detector_2d = detector_2d
         self.detector_3d = detector_3d
         self.depth_mode = depth
         self.box3d_iou = float(box3d_iou)
         self.mask_iou = float(mask_iou)
         self.unmatched_mask = unmatched_mask
-        self._width, self._height = sequence.image_size
-        self._labels = tracked_labels(sequence.labels)
+        self._width, self._height = int(self.camera.width), int(self.camera.height)
+        self._labels = tracked_labels(self.source.gt_labels)
         oracle_noise = noise if noise is not None else OracleNoise()
         if depth == "gt":
             oracle_noise = OracleNoise.off()
-        self._oracle = OracleFrontend(sequence, noise=oracle_noise, seed=seed)
+        self._oracle = OracleFrontend(self.source, noise=oracle_noise, seed=seed)
+        self._mask_source: MotsPngMasks | CocoRleMasks | None = (
+            None if masks is None else open_masks(masks)
+        )
+        if isinstance(self._mask_source, CocoRleMasks):
+            self.load_report.dropped["mask_entry_malformed"] += self._mask_source.bad_entries
+        self._dets3d: TrackingLabels | None = None
+        self._boxes3d_2d: FloatArray | None = None
+        if self.format == "replay":
+            self._read_replay(folder, fcos3d_depth_scale)
+        else:
+            self._read_kitti(folder, detections_camera, calib)
 
-        if detector_2d == "rrc":
+    def _read_kitti(
+        self, path: Path, camera: int, calib_path: str | os.PathLike[str] | None
+    ) -> None:
+        read = read_kitti_detections(path)
+        if read.bad_lines:
+            self.load_report.dropped["line_malformed"] += len(read.bad_lines)
+            shown = "; ".join(read.bad_lines[:_BAD_LINES_SHOWN])
+            more = len(read.bad_lines) - _BAD_LINES_SHOWN
+            warnings.warn(
+                f"detections: {len(read.bad_lines)} line(s) skipped: {shown}"
+                + (f" (and {more} more)" if more > 0 else ""),
+                stacklevel=3,
+            )
+        dets = read.labels.select(np.isin(read.labels.type, list(CLASS_IDS)))
+        if camera == 0 and np.any(np.isfinite(dets.location)):
+            calib = read_calib(calib_path) if calib_path is not None else self.source.calib
+            if calib is None:
+                raise ValueError(
+                    f"calib: the 3D boxes of {os.fspath(path)} are in KITTI's camera 0 and "
+                    f"{self.source.name} has no calib to move them into the camera; give a "
+                    "calib file, or say the boxes are in camera 2"
+                )
+            dets = _in_camera(dets, calib)
+        self._dets2d = dets
+
+    def _read_replay(self, folder: Path, fcos3d_depth_scale: float) -> None:
+        if self.detector_2d == "rrc":
             dets = _read_class_files(folder / "rrc", ("Car", "Pedestrian"), "rrc")
         else:
             dets = _read_class_files(folder / "pointrcnn", ("Car", "Pedestrian", "Cyclist"), "p")
             dets.score = _sigmoid(dets.score)
         self._dets2d = dets.select(np.isin(dets.type, list(CLASS_IDS)))
-
-        self._dets3d: TrackingLabels | None = None
-        self._boxes3d_2d: FloatArray | None = None
-        if detector_3d == "pointrcnn":
+        if self.detector_3d == "pointrcnn":
             d3 = _read_class_files(folder / "pointrcnn", ("Car", "Pedestrian", "Cyclist"), "p")
             self._dets3d = _in_sequence_camera(d3, folder)
             self._boxes3d_2d = d3.bbox
-        elif detector_3d == "fcos3d":
+        elif self.detector_3d == "fcos3d":
             d3 = read_fcos3d_detections(folder / "fcos3d")
             d3 = d3.select(np.isin(d3.type, list(CLASS_IDS)))
             if fcos3d_depth_scale != 1.0:
@@ -180,64 +264,88 @@ class PrecomputedFrontend(Frontend):
                 d3.location = (
                     centre + np.c_[np.zeros(len(d3)), d3.dims[:, 0] / 2, np.zeros(len(d3))]
                 )
-            K = sequence.K
-            camera = PinholeCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], self._width, self._height)
             self._dets3d = d3
             self._boxes3d_2d = (
-                np.asarray(project_box3d(d3.boxes3d, camera)) if len(d3) else np.zeros((0, 4))
+                np.asarray(project_box3d(d3.boxes3d, self.camera)) if len(d3) else np.zeros((0, 4))
             )
 
     def depth(self, i: int) -> npt.NDArray[np.float32] | None:
         """The oracle's degraded depth of frame ``i`` (the ground truth with ``depth="gt"``),
-        or None with ``depth=None``."""
+        or None with ``depth=None`` or a source without depth."""
         return None if self.depth_mode is None else self._oracle.depth(i)
 
-    def detections(self, i: int) -> Detections:
-        """The replayed detections of frame ``i`` (descending score)."""
-        w, h = self._width, self._height
+    def raw_detections(self, i: int) -> RawDetections:
+        """The detections of frame ``i`` (descending score), before the lenient layer."""
         d2 = self._dets2d.for_frame(i)
         order = np.argsort(-d2.score, kind="stable")
         d2 = d2.select(order)
         n = len(d2)
         boxes = d2.bbox.astype(np.float64).copy()
-        boxes[:, [0, 2]] = np.clip(boxes[:, [0, 2]], 0.0, w)
-        boxes[:, [1, 3]] = np.clip(boxes[:, [1, 3]], 0.0, h)
+        labels = np.array([CLASS_IDS[str(t)] for t in d2.type], dtype=np.int32).reshape(n)
+        if self.format != "replay":
+            masks = None
+            if self._mask_source is not None:
+                masks = self._matched_masks(i, boxes)
+            return RawDetections(boxes, d2.score.astype(np.float64), labels, masks, d2.boxes3d)
+        # the replay's boxes are matched (3D boxes, masks) in the image, as the lenient
+        # layer will clip them
+        clipped = boxes.copy()
+        clipped[:, [0, 2]] = np.clip(clipped[:, [0, 2]], 0.0, self._width)
+        clipped[:, [1, 3]] = np.clip(clipped[:, [1, 3]], 0.0, self._height)
         boxes3d = np.full((n, 7), np.nan)
         if self._dets3d is not None and self._boxes3d_2d is not None:
             sel = np.flatnonzero(self._dets3d.frame == i)
             boxes_2d_of_3d = self._boxes3d_2d[sel]
             finite = np.all(np.isfinite(boxes_2d_of_3d), axis=1)
             sel, boxes_2d_of_3d = sel[finite], boxes_2d_of_3d[finite]
-            for a, b, _ in match_boxes(boxes, boxes_2d_of_3d, self.box3d_iou):
+            for a, b, _ in match_boxes(clipped, boxes_2d_of_3d, self.box3d_iou):
                 boxes3d[a] = self._dets3d.boxes3d[sel[b]]
-        masks = self._masks(i, boxes)
-        return Detections(
-            boxes=boxes,
-            scores=d2.score.astype(np.float64),
-            labels=np.array([CLASS_IDS[str(t)] for t in d2.type], dtype=np.int32).reshape(n),
-            masks=masks,
-            boxes3d=boxes3d,
-        )
+        if self._mask_source is not None:
+            masks = self._matched_masks(i, clipped)
+        else:
+            masks = self._replay_masks(i, clipped)
+        return RawDetections(boxes, d2.score.astype(np.float64), labels, masks, boxes3d)
 
-    def _masks(self, i: int, boxes: FloatArray) -> npt.NDArray[np.bool_]:
+    def _matched_masks(
+        self, i: int, boxes: FloatArray
+    ) -> list[npt.NDArray[np.bool_] | None] | None:
+        """Each detection's mask from the mask source (None where no mask matches), or None
+        when the source has no masks for the frame."""
+        assert self._mask_source is not None
+        found = self._mask_source.frame(i)
+        if found is None:
+            return None
+        out: list[npt.NDArray[np.bool_] | None] = [None] * len(boxes)
+        usable = np.flatnonzero(np.all(np.isfinite(found.boxes), axis=1))
+        finite = np.flatnonzero(np.all(np.isfinite(boxes), axis=1))
+        for a, b, _ in match_boxes(boxes[finite], found.boxes[usable], self.mask_iou):
+            out[int(finite[a])] = found.masks[usable[b]]
+        return out
+
+    def _replay_masks(self, i: int, boxes: FloatArray) -> list[npt.NDArray[np.bool_] | None]:
         w, h = self._width, self._height
-        masks = np.zeros((len(boxes), h, w), dtype=bool)
-        ids = self.sequence.instances(i)
+        masks: list[npt.NDArray[np.bool_] | None] = [None] * len(boxes)
+        ids = self.source.instances(i)
         if ids is None or len(boxes) == 0:
             return masks
         classes, instances = decode_instances(ids)
         objects = (classes > 0) & (np.asarray(ids) != MOTS_IGNORE)
         rows = self._labels.for_frame(i)
-        matched: set[int] = set()
         for a, b, _ in match_boxes(boxes, rows.bbox, self.mask_iou):
             masks[a] = objects & (instances == int(rows.track_id[b]))
-            matched.add(a)
         if self.unmatched_mask == "box":
             free = np.asarray(ids) == 0
             for a in range(len(boxes)):
-                if a in matched:
+                if masks[a] is not None:
                     continue
                 x0, y0 = int(math.floor(boxes[a, 0])), int(math.floor(boxes[a, 1]))
                 x1, y1 = int(math.ceil(boxes[a, 2])), int(math.ceil(boxes[a, 3]))
-                masks[a, y0:y1, x0:x1] = free[y0:y1, x0:x1]
+                mask = np.zeros((h, w), dtype=bool)
+                mask[y0:y1, x0:x1] = free[y0:y1, x0:x1]
+                masks[a] = mask if mask.any() else None  # wholly on objects: no mask
         return masks
+
+
+def _in_camera(dets: TrackingLabels, calib: Calib) -> TrackingLabels:
+    """KITTI camera-0 boxes moved into camera 2 (the motslam camera) by the calib."""
+    return labels_in_camera(dets, calib, camera=2)

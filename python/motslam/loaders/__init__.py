@@ -4,10 +4,12 @@
 * :class:`KittiRawLoader`: a KITTI raw drive (``image_02/data``, ``oxts/data``, calib files).
 * :class:`KittiTrackingLoader`: the KITTI tracking layout (``training/image_02/SEQ``, ...).
 * :class:`ImageFolderLoader`: a plain folder of images with given intrinsics.
+* :class:`VideoLoader`: a video file with given intrinsics (PyAV; container timestamps).
 * :func:`open_loader`: whichever of them a path is.
 
 Every loader is indexable and iterable (``loader[i]`` is a ``FrameInput``), and has
-``camera``, ``times``, ``gt_poses``, ``gt_labels`` and ``truth(i)``.
+``camera``, ``times``, ``gt_poses``, ``gt_labels`` and ``truth(i)``. A loader gives images;
+any front-end (:mod:`motslam.frontends`) runs over any loader and adds depth and detections.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from motslam.loaders.image_folder import ImageFolderLoader, parse_intrinsics
 from motslam.loaders.kitti_raw import KittiRawLoader, read_raw_calib, read_raw_timestamps
 from motslam.loaders.kitti_tracking import KittiTrackingLoader
 from motslam.loaders.sequence import SEQUENCE_FRONTENDS, SequenceLoader
+from motslam.loaders.video import VIDEO_SUFFIXES, VideoLoader
 
 __all__ = [
     "SEQUENCE_FRONTENDS",
@@ -27,6 +30,8 @@ __all__ = [
     "KittiTrackingLoader",
     "Loader",
     "SequenceLoader",
+    "VIDEO_SUFFIXES",
+    "VideoLoader",
     "detect_layout",
     "open_loader",
     "parse_intrinsics",

@@ -100,6 +100,16 @@ class Loader(ABC):
         """Ground-truth depth of frame ``i`` (H, W) metres, or None."""
         return None
 
+    def instances(self, i: int) -> npt.NDArray[np.uint16] | None:
+        """Ground-truth KITTI-MOTS instance map of frame ``i`` (H, W), or None."""
+        return None
+
+    @property
+    def calib(self) -> Calib | None:
+        """The KITTI calibration of the recording (``P0..P3``), or None when it has none; the
+        precomputed front-end moves camera-0 boxes into the camera with it."""
+        return None
+
     def _index(self, i: int) -> int:
         if not isinstance(i, (int, np.integer)):
             raise TypeError(f"frame index: expected an int, got {type(i).__name__}")
@@ -110,8 +120,13 @@ class Loader(ABC):
         return j
 
     def __getitem__(self, i: int) -> FrameInput:
+        """Frame ``i`` with its image and timestamp only (a front-end adds the rest)."""
         j = self._index(i)
         return FrameInput(image=self.image(j), timestamp=float(self.times[j]))
+
+    def frame_file(self, i: int) -> str | None:
+        """The file frame ``i`` is read from, for messages (None when there is no file)."""
+        return None
 
     def __iter__(self) -> Iterator[FrameInput]:
         for i in range(len(self)):
@@ -167,6 +182,9 @@ class ImageFileLoader(Loader):
 
     def image(self, i: int) -> npt.NDArray[np.uint8]:
         return read_image(self._files[self._index(i)])
+
+    def frame_file(self, i: int) -> str | None:
+        return os.fspath(self._files[self._index(i)])
 
     def _image_size(self) -> tuple[int, int]:
         """``(width, height)`` of the first frame."""

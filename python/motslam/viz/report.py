@@ -12,6 +12,7 @@ from motslam import _core
 from motslam.data import Sequence, TrackingLabels, read_kitti_poses, read_times
 from motslam.data import read_tracking_labels as _read_labels
 from motslam.frame import Detections
+from motslam.frontends import Frontend
 from motslam.loaders import Loader, SequenceLoader
 from motslam.viz.align import Alignment, align_sim3, identity_alignment
 from motslam.viz.overlay import draw_overlay, write_gif
@@ -51,7 +52,7 @@ def _frames_to_draw(frames: npt.NDArray[np.int64], count: int, every: int | None
     return [int(frames[int(k)]) for k in picks]
 
 
-def _image_source(run: RunData, gt_dir: Path | None) -> Loader | None:
+def _image_source(run: RunData, gt_dir: Path | None) -> Loader | Frontend | None:
     from motslam.run import reopen_source
 
     try:
@@ -91,7 +92,7 @@ def orb_keypoints_by_mask(
 
 def write_overlays(
     run: RunData,
-    loader: Loader,
+    loader: Loader | Frontend,
     frames: list[int],
     out_dir: str | os.PathLike[str],
     gt_labels: TrackingLabels | None = None,
