@@ -6,9 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from motslam.eval import evaluate_trajectory
+from motslam.eval.trajectory import STRAIGHT_PATH_METHOD, align_poses
 
 N = 40
 RADIUS = 10.0
@@ -144,24 +147,87 @@ def test_bad_input_raises() -> None:
         evaluate_trajectory(t[:2], gt[:2], t, gt)
 
 
-def test_straight_path_falls_back_to_origin_alignment() -> None:
-    """A straight ground truth makes Umeyama degenerate; the first poses are aligned instead."""
-    n = 30
-    times = np.arange(n) * 0.1
+def _straight(n: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """1 m per frame along z, camera axes unrotated."""
     gt = np.tile(np.eye(4), (n, 1, 1))
-    gt[:, 2, 3] = np.arange(n) * 1.0  # 1 m per frame along z
-    est = gt.copy()
-    est[:, 2, 3] *= 0.5  # half scale
-    est[:, 0, 3] += 0.2 * np.arange(n) / (n - 1)  # lateral drift, 0 .. 0.2 m
+    gt[:, 2, 3] = np.arange(n) * 1.0
+    return np.arange(n) * 0.1, gt
+
+
+def _similarity(poses: np.ndarray, R: np.ndarray, t: np.ndarray, s: float) -> np.ndarray:
+    out = poses.copy()
+    out[:, :3, :3] = R @ poses[:, :3, :3]
+    out[:, :3, 3] = s * poses[:, :3, 3] @ R.T + t
+    return out
+
+
+def test_straight_path_aligns_on_positions_and_pose_axes() -> None:
+    """A straight path leaves the rotation about it to the poses' axes. An estimate that is a
+    similarity of the ground truth, its first pose turned by 3 degrees, is aligned (to 2
+    mm) on all the others: the first pose alone (the old fallback) would tilt the whole path by
+    3 degrees, about 1.5 m at its end."""
+    times, gt = _straight()
+    R = Rotation.from_euler("xyz", [0.4, -1.1, 0.3]).as_matrix()
+    est = _similarity(gt, R, np.array([3.0, -1.0, 2.0]), 0.5)
+    est[0, :3, :3] = est[0, :3, :3] @ Rotation.from_euler("y", 3.0, degrees=True).as_matrix()
     m = evaluate_trajectory(times, est, times, gt)
-    assert m["se3"]["alignment"] == "origin (straight path)"
-    # SE(3): the error is the missing half of the distance, plus the drift
-    expected = np.hypot(0.5 * np.arange(n), 0.2 * np.arange(n) / (n - 1))
-    assert m["se3"]["ape_m"]["max"] == pytest.approx(expected.max(), rel=1e-6)
-    # Sim(3): scale from the path lengths, then only (scaled) drift is left
-    assert m["sim3"]["scale"] == pytest.approx(gt_len(gt) / gt_len(est), rel=1e-9)
-    assert m["sim3"]["ape_m"]["max"] < 0.41
+    assert m["sim3"]["alignment"] == m["se3"]["alignment"] == STRAIGHT_PATH_METHOD
+    assert m["sim3"]["scale"] == pytest.approx(2.0, rel=1e-6)
+    assert m["sim3"]["ape_m"]["max"] < 2e-3
+    # rigidly, a half-size path is off by half its spread about the centre
+    expected = np.abs(0.5 * (np.arange(30) - 14.5))
+    assert m["se3"]["ape_m"]["max"] == pytest.approx(expected.max(), rel=1e-3)
 
 
-def gt_len(poses: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1).sum())
+def test_straight_path_uses_every_pose_not_the_first() -> None:
+    times, gt = _straight()
+    est = gt.copy()
+    yaw = Rotation.from_euler("y", 2.0, degrees=True).as_matrix()
+    est[0, :3, :3] = yaw  # only the first orientation is wrong
+    est[:, 0, 3] += 0.02 * np.sin(np.arange(30))  # and some lateral noise, zero mean
+    m = evaluate_trajectory(times, est, times, gt)
+    assert m["se3"]["ape_m"]["rmse"] < 0.03
+    assert m["sim3"]["ape_m"]["rmse"] < 0.03
+
+
+def _path(rng: np.random.Generator, n: int, straight: bool) -> np.ndarray:
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    steps = rng.uniform(0.5, 1.5, n)
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    poses[:, :3, 3] = np.cumsum(steps)[:, None] * direction
+    if not straight:
+        poses[:, :3, 3] += rng.normal(0.0, 2.0, (n, 3)).cumsum(axis=0)
+    for i in range(n):
+        poses[i, :3, :3] = Rotation.from_rotvec(rng.normal(0.0, 0.1, 3)).as_matrix()
+    return poses
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), straight=st.booleans(), n=st.integers(3, 40))
+def test_sim3_error_never_exceeds_se3_error(seed: int, straight: bool, n: int) -> None:
+    """Sim(3) can always choose scale 1: on any path, straight or not, with any noise, its
+    APE is at most the SE(3) APE of the same run."""
+    rng = np.random.default_rng(seed)
+    gt = _path(rng, n, straight)
+    R = Rotation.from_rotvec(rng.normal(0.0, 1.0, 3)).as_matrix()
+    est = _similarity(gt, R, rng.normal(0.0, 5.0, 3), float(rng.uniform(0.2, 3.0)))
+    est[:, :3, 3] += rng.normal(0.0, float(rng.uniform(0.0, 0.5)), (n, 3))
+    if straight and rng.uniform() < 0.5:  # an estimate as straight as its ground truth
+        est[:, :3, 3] = _similarity(gt, R, np.zeros(3), 0.7)[:, :3, 3]
+    times = np.arange(n) * 0.1
+    m = evaluate_trajectory(times, est, times, gt)
+    assert m["sim3"]["ape_m"]["rmse"] <= m["se3"]["ape_m"]["rmse"] + 1e-9
+
+
+def test_viz_alignment_is_the_evaluations() -> None:
+    """The pictures align with the very code ``motslam eval`` scores with."""
+    from motslam.viz.align import align_sim3
+
+    times, gt = _straight()
+    est = _similarity(gt, Rotation.from_euler("z", 0.7).as_matrix(), np.ones(3), 0.5)
+    a = align_sim3(times, est, times, gt)
+    sim = align_poses(est, gt, True)
+    np.testing.assert_array_equal(a.R, sim.R)
+    assert a.scale == sim.scale and a.method == sim.method == STRAIGHT_PATH_METHOD
+    np.testing.assert_allclose(a.poses(est)[:, :3, 3], gt[:, :3, 3], atol=1e-9)

@@ -15,6 +15,7 @@ from motslam.data import TrackingLabels
 from motslam.eval import evaluate_trajectory
 from motslam.frame import Detections
 from motslam.viz import draw_overlay, plot_trajectory, projected_box_edges, write_gif
+from motslam.eval.trajectory import STRAIGHT_PATH_METHOD
 from motslam.viz.align import align_sim3, associate
 from motslam.viz.overlay import BACKGROUND_COLOUR, FOREGROUND_COLOUR, id_colour
 from motslam.viz.report import orb_keypoints_by_mask
@@ -140,14 +141,14 @@ def test_ape_per_pose_agrees_with_evo() -> None:
     assert np.array_equal(ig, np.arange(20)) and np.array_equal(ie, np.arange(0, 40, 2))
 
 
-def test_straight_paths_align_at_the_origin() -> None:
+def test_straight_paths_align_on_positions_and_pose_axes() -> None:
     n = 10
     gt = np.tile(np.eye(4), (n, 1, 1))
     gt[:, 2, 3] = np.arange(n)
     est = gt.copy()
     est[:, 2, 3] *= 0.25
     a = align_sim3(np.arange(n) * 0.1, est, np.arange(n) * 0.1, gt)
-    assert a.method == "origin" and a.scale == pytest.approx(4.0)
+    assert a.method == STRAIGHT_PATH_METHOD and a.scale == pytest.approx(4.0)
     assert np.allclose(a.points(est[:, :3, 3]), gt[:, :3, 3])
 
 

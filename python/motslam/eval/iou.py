@@ -1,4 +1,5 @@
-"""Box overlaps: 2D IoU, bird's-eye-view IoU and rotated 3D IoU of KITTI boxes.
+"""Box overlaps: 2D IoU (:mod:`motslam.geometry`'s), bird's-eye-view IoU and rotated 3D IoU
+of KITTI boxes.
 
 3D boxes are KITTI-convention rows ``[x, y, z, h, w, l, ry]`` in the camera frame (y down):
 ``(x, y, z)`` is the bottom centre, the box spans ``[y - h, y]`` in height, the length ``l``
@@ -15,6 +16,9 @@ import numpy.typing as npt
 import shapely
 
 from motslam._core import box3d_corners
+from motslam.geometry import ioa_2d, iou_2d, overlaps_2d
+
+__all__ = ["bev_footprints", "ioa_2d", "iou_2d", "iou_3d", "iou_bev", "overlaps_2d"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -26,56 +30,6 @@ def _as_boxes(boxes: npt.ArrayLike, width: int, name: str) -> FloatArray:
     if arr.ndim != 2 or arr.shape[1] != width:
         raise ValueError(f"{name} must have shape (N, {width}), got {arr.shape}")
     return arr
-
-
-def iou_2d(boxes_a: npt.ArrayLike, boxes_b: npt.ArrayLike) -> FloatArray:
-    """Pairwise IoU of 2D boxes ``x1 y1 x2 y2`` (pixels, continuous coordinates).
-
-    Args:
-        boxes_a: (N, 4) boxes.
-        boxes_b: (M, 4) boxes.
-
-    Returns:
-        (N, M) IoU in [0, 1]; 0 where a box has no area or a coordinate is NaN.
-    """
-    a = _as_boxes(boxes_a, 4, "boxes_a")
-    b = _as_boxes(boxes_b, 4, "boxes_b")
-    inter = _intersection_2d(a, b)
-    area_a = _area_2d(a)[:, None]
-    area_b = _area_2d(b)[None, :]
-    union = area_a + area_b - inter
-    with np.errstate(invalid="ignore", divide="ignore"):
-        iou = np.where(union > 0, inter / union, 0.0)
-    return np.nan_to_num(iou, nan=0.0)
-
-
-def ioa_2d(boxes_a: npt.ArrayLike, regions: npt.ArrayLike) -> FloatArray:
-    """Pairwise intersection over the area of the first box (KITTI's DontCare test).
-
-    Args:
-        boxes_a: (N, 4) boxes ``x1 y1 x2 y2``.
-        regions: (M, 4) regions ``x1 y1 x2 y2``.
-
-    Returns:
-        (N, M) ``area(a & r) / area(a)``; 0 where ``a`` has no area.
-    """
-    a = _as_boxes(boxes_a, 4, "boxes_a")
-    r = _as_boxes(regions, 4, "regions")
-    inter = _intersection_2d(a, r)
-    area_a = _area_2d(a)[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ioa = np.where(area_a > 0, inter / area_a, 0.0)
-    return np.nan_to_num(ioa, nan=0.0)
-
-
-def _area_2d(b: FloatArray) -> FloatArray:
-    return np.clip(b[:, 2] - b[:, 0], 0.0, None) * np.clip(b[:, 3] - b[:, 1], 0.0, None)
-
-
-def _intersection_2d(a: FloatArray, b: FloatArray) -> FloatArray:
-    iw = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    ih = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    return np.clip(iw, 0.0, None) * np.clip(ih, 0.0, None)
 
 
 def bev_footprints(boxes3d: npt.ArrayLike) -> FloatArray:

@@ -1,4 +1,5 @@
-"""2D box overlap and one-to-one matching, shared by the front-ends and the noise fitting."""
+"""2D box matching, shared by the front-ends and the noise fitting; the overlaps themselves
+are :mod:`motslam.geometry`'s."""
 
 from __future__ import annotations
 
@@ -6,29 +7,25 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
+from motslam.geometry import iou_2d, overlaps_2d
+
 FloatArray = npt.NDArray[np.float64]
 
 
+def _rows(boxes: npt.ArrayLike) -> FloatArray:
+    return np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+
+
 def box_overlaps(a: npt.ArrayLike, b: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(intersection (N, M), area_a (N,), area_b (M,))`` of boxes ``x1 y1 x2 y2``."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    x1 = np.maximum(a[:, None, 0], b[None, :, 0])
-    y1 = np.maximum(a[:, None, 1], b[None, :, 1])
-    x2 = np.minimum(a[:, None, 2], b[None, :, 2])
-    y2 = np.minimum(a[:, None, 3], b[None, :, 3])
-    inter = np.clip(x2 - x1, 0, None) * np.clip(y2 - y1, 0, None)
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
-    return inter, area_a, area_b
+    """``(intersection (N, M), area_a (N,), area_b (M,))`` of boxes ``x1 y1 x2 y2``
+    (:func:`motslam.geometry.overlaps_2d` of any number of rows, one box as a row)."""
+    return overlaps_2d(_rows(a), _rows(b))
 
 
 def box_iou(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
-    """(N, M) IoU of boxes ``x1 y1 x2 y2`` (N, 4) and (M, 4); 0 where a union is empty."""
-    inter, area_a, area_b = box_overlaps(a, b)
-    union = area_a[:, None] + area_b[None, :] - inter
-    out = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-    return np.nan_to_num(np.asarray(out, dtype=np.float64), nan=0.0)
+    """(N, M) IoU of boxes ``x1 y1 x2 y2`` (N, 4) and (M, 4); 0 where a union is empty
+    (:func:`motslam.geometry.iou_2d`)."""
+    return iou_2d(_rows(a), _rows(b))
 
 
 def greedy_pairs(score: FloatArray, eligible: npt.NDArray[np.bool_]) -> list[tuple[int, int]]:
