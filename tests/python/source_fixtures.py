@@ -54,7 +54,11 @@ def _calib(seq: Sequence) -> Calib:
     K = seq.K
     P0 = np.hstack([K, np.zeros((3, 1))])
     P2 = np.hstack([K, (K @ np.array([T_X, 0.0, 0.0]))[:, None]])
-    return Calib(P2=P2, P0=P0, P1=P0.copy(), P3=P0.copy(), R0_rect=np.eye(3))
+    rigid = np.hstack([np.eye(3), np.zeros((3, 1))])
+    return Calib(
+        P2=P2, P0=P0, P1=P0.copy(), P3=P0.copy(), R0_rect=np.eye(3),
+        Tr_velo_to_cam=rigid, Tr_imu_to_velo=rigid.copy(),
+    )  # fmt: skip
 
 
 def labels_in_camera0(labels: TrackingLabels) -> TrackingLabels:
@@ -84,7 +88,9 @@ def write_kitti_raw(seq: Sequence, calib: Calib, root: Path) -> Path:
     (drive / "image_02" / "data").mkdir(parents=True)
     (drive / "oxts" / "data").mkdir(parents=True)
     for i in range(len(seq)):
-        shutil.copy(seq.root / "image_02" / seq.frame_name(i), drive / "image_02" / "data" / f"{i:010d}.png")
+        shutil.copy(
+            seq.root / "image_02" / seq.frame_name(i), drive / "image_02" / "data" / f"{i:010d}.png"
+        )
     for i, line in enumerate(_oxts(len(seq))):
         (drive / "oxts" / "data" / f"{i:010d}.txt").write_text(line + "\n")
     stamps = [f"2011-09-26 13:02:25.{i * 100000000:09d}" for i in range(len(seq))]
@@ -105,7 +111,9 @@ def write_kitti_tracking(seq: Sequence, calib: Calib, root: Path) -> Path:
     for part in ("image_02/0003", "calib", "label_02", "oxts"):
         (split / part).mkdir(parents=True)
     for i in range(len(seq)):
-        shutil.copy(seq.root / "image_02" / seq.frame_name(i), split / "image_02" / "0003" / f"{i:06d}.png")
+        shutil.copy(
+            seq.root / "image_02" / seq.frame_name(i), split / "image_02" / "0003" / f"{i:06d}.png"
+        )
     write_calib(split / "calib" / "0003.txt", calib)
     assert seq.labels is not None
     write_tracking_labels(split / "label_02" / "0003.txt", labels_in_camera0(seq.labels))
@@ -166,14 +174,19 @@ def write_replay_folder(seq: Sequence, calib: Calib, folder: Path) -> Path:
     (folder / "rrc").mkdir(parents=True)
     (folder / "pointrcnn").mkdir()
     (folder / "rrc" / "Car.txt").write_text(
-        "".join(f"{f},{b[0]!r},{b[1]!r},{b[2]!r},{b[3]!r},{SCORE}\n" for f, b in zip(cars.frame, cars.bbox, strict=True))
+        "".join(
+            f"{f},{','.join(repr(float(v)) for v in b)},{SCORE}\n"
+            for f, b in zip(cars.frame, cars.bbox, strict=True)
+        )
     )
     cam0 = labels_in_camera0(cars)
     lines = []
     for k in range(len(cam0)):
         b, d, x = cam0.bbox[k], cam0.dims[k], cam0.location[k]
         numbers = [cam0.frame[k], 2, *b, 5.0, *d, *x, cam0.ry[k], cam0.alpha[k]]
-        lines.append(",".join(repr(float(v)) if j > 1 else str(int(v)) for j, v in enumerate(numbers)))
+        lines.append(
+            ",".join(repr(float(v)) if j > 1 else str(int(v)) for j, v in enumerate(numbers))
+        )
     (folder / "pointrcnn" / "Car.txt").write_text("\n".join(lines) + "\n")
     write_calib(folder / "kitti_calib.txt", calib)
     return folder
@@ -215,7 +228,7 @@ def make_sources(seq_dir: Path, root: Path) -> Sources:
         kitti_tracking=write_kitti_tracking(seq, calib, root / "tracking"),
         images=images,
         video=write_video(seq, root / "drive.mp4"),
-        intrinsics=f"{K[0, 0]!r},{K[1, 1]!r},{K[0, 2]!r},{K[1, 2]!r}",
+        intrinsics=",".join(repr(float(v)) for v in (K[0, 0], K[1, 1], K[0, 2], K[1, 2])),
         tracking_file=write_tracking_file(seq, root / "dets_0003.txt"),
         object_folder=write_object_folder(seq, root / "object_dets"),
         replay_folder=write_replay_folder(seq, calib, root / "replay_dets"),

@@ -61,7 +61,7 @@ def test_image_folder_in_name_order_with_times_and_poses(tmp_path: Path) -> None
     assert detect_layout(folder) == "images"
     with pytest.raises(ValueError, match="intrinsics: a folder of images"):
         open_loader(folder)
-    with pytest.raises(ValueError, match="frontend: a images source gives images only"):
+    with pytest.raises(ValueError, match="'oracle' degrades ground-truth objects or depth"):
         open_loader(folder, intrinsics="1,1,0,0", frontend="oracle")
     write_kitti_poses(tmp_path / "short.txt", poses[:2])
     with pytest.raises(ValueError, match="2 poses for 3 images"):
@@ -87,7 +87,8 @@ def test_image_folder_on_the_kitti_odometry_snippet() -> None:
 
 def test_sequence_loader_gives_the_front_end_inputs(seq_dir: Path) -> None:
     loader = open_loader(seq_dir, frontend="oracle", seed=3)
-    assert isinstance(loader, SequenceLoader) and detect_layout(seq_dir) == "sequence"
+    assert isinstance(loader, OracleFrontend) and detect_layout(seq_dir) == "sequence"
+    assert isinstance(loader.source, SequenceLoader)
     seq = Sequence(seq_dir)
     ref = OracleFrontend(seq, seed=3)[2]
     got = loader[2]

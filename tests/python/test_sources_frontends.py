@@ -101,8 +101,11 @@ def test_none_and_precomputed_run_on_every_source(
 ) -> None:
     info = _run(sources, name, tmp_path / "none", "--frontend", "none")
     assert info["frontend"] == "none" and info["mode"] == "mono"
+    # a folder of images and a video have no stereo calib: the one of the detections is given
+    calib = ["--calib", str(sources.replay_folder / "kitti_calib.txt")]
     info = _run(sources, name, tmp_path / "pre", "--frontend", "precomputed", "--detections",
-                str(sources.tracking_file), "--masks", str(sources.mots_masks))  # fmt: skip
+                str(sources.tracking_file), "--masks", str(sources.mots_masks),
+                *(calib if name in ("images", "video") else []))  # fmt: skip
     assert info["frontend"] == "precomputed"
     assert info["lenient"]["skipped_frames"] == []
     assert info["detections"] == str(sources.tracking_file.resolve())
@@ -165,8 +168,8 @@ def test_every_detection_format_gives_the_labels_in_the_camera(
 
 @pytest.mark.parametrize("masks", ("mots_masks", "coco_masks"))
 def test_masks_go_to_their_detections(sources: Sources, masks: str) -> None:
-    """Each detection takes the instance mask of its own object (the sequence's instance map
-    cropped to the detection's box), from KITTI-MOTS PNGs and from COCO RLE alike."""
+    """A detection takes the instance mask of its own object, from KITTI-MOTS PNGs and from
+    COCO RLE alike (one whose label box and visible pixels overlap too little gets none)."""
     seq = Sequence(sources.sequence)
     front = PrecomputedFrontend(
         _open(sources, "kitti_tracking"), detections=sources.tracking_file,
@@ -183,14 +186,14 @@ def test_masks_go_to_their_detections(sources: Sources, masks: str) -> None:
             j = int(np.argmin(np.abs(r.bbox - dets.boxes[k]).sum(axis=1)))
             mask = dets.masks[k]
             want = (ids % 1000 == r.track_id[j]) & (ids // 1000 > 0) & (ids != 10000)
-            if not want.any():
-                assert not mask.any()
+            if not mask.any():
                 continue
-            assert mask.any()
-            # every pixel of the mask is its object's; cropping to the box is all it lost
+            # every pixel of the mask is its object's, and only the box crop took any away
             assert np.all(want[mask])
+            x0, y0, x1, y1 = np.floor(dets.boxes[k]).astype(int) + [0, 0, 1, 1]
+            assert mask.sum() == want[y0:y1, x0:x1].sum()
             checked += 1
-    assert checked >= N
+    assert checked >= 2 * N
 
 
 NETWORK_SETS = [

@@ -173,9 +173,7 @@ def evaluate_trajectory(
         raise ValueError(f"max_time_diff must be a positive number of seconds, got {max_time_diff}")
     ie, ig = associate(est.timestamps, ref.timestamps, max_time_diff)
     if ie.size == 0:
-        raise ValueError(
-            f"no estimated pose lies within {max_time_diff} s of a ground-truth pose"
-        )
+        raise ValueError(f"no estimated pose lies within {max_time_diff} s of a ground-truth pose")
     est_sync, ref_sync = copy.deepcopy(est), copy.deepcopy(ref)
     est_sync.reduce_to_ids(ie)
     ref_sync.reduce_to_ids(ig)
