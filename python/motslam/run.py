@@ -60,7 +60,7 @@ from motslam.frontends import (
     RepairReport,
     make_frontend,
 )
-from motslam.loaders import Loader, SequenceLoader, detect_layout, open_loader
+from motslam.loaders import Loader, SequenceLoader, detect_layout, load_source
 from motslam.system import Config, StepResult, System
 from motslam.tracks import TrackLog
 
@@ -124,7 +124,7 @@ def open_source(
     :func:`motslam.frontends.make_frontend` (``detections``, ``masks``, ``weights``, ...)."""
     if frontend is not None and frontend not in FRONTENDS:
         raise ValueError(f"frontend: expected one of {FRONTENDS}, got {frontend!r}")
-    loader = open_loader(source, seq=kitti_seq, intrinsics=intrinsics)
+    loader = load_source(source, seq=kitti_seq, intrinsics=intrinsics)
     if frontend is None:
         sequence = getattr(loader, "sequence", None)
         frontend = default_frontend(sequence) if isinstance(sequence, Sequence) else "none"
@@ -468,7 +468,7 @@ def reopen_source(result_dir: str | os.PathLike[str]) -> Loader | Frontend | Non
     source = info.get("source")
     if not source or not Path(source).exists():
         return None
-    loader = open_loader(source, seq=info.get("kitti_seq"), intrinsics=info.get("intrinsics"))
+    loader = load_source(source, seq=info.get("kitti_seq"), intrinsics=info.get("intrinsics"))
     frontend = info.get("frontend", "none")
     if frontend not in ("oracle", "precomputed"):
         return loader

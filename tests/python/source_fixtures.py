@@ -22,7 +22,6 @@ from motslam.data import (
     Sequence,
     TrackingLabels,
     write_calib,
-    write_image,
     write_tracking_labels,
 )
 from motslam.frontends.oracle import tracked_labels
@@ -211,7 +210,8 @@ def write_coco_masks(seq: Sequence, path: Path) -> Path:
                 continue
             code = rle.encode(np.asfortranarray((ids == value).astype(np.uint8)))
             code["counts"] = code["counts"].decode("ascii")
-            entries.append({"image_id": i, "category_id": int(value) // 1000, "segmentation": code, "score": 1.0})  # fmt: skip
+            entry = {"image_id": i, "category_id": int(value) // 1000, "segmentation": code}
+            entries.append({**entry, "score": 1.0})
     path.write_text(json.dumps(entries))
     return path
 

@@ -123,13 +123,14 @@ def test_repair_crops_clips_and_drops() -> None:
     mask[10:30, 10:50] = True  # half of it right of the box [10, 30] x [10, 40]
     stray = np.zeros((H, W), bool)
     stray[80:90, 100:110] = True
+    none = [np.nan] * 7
     raw = RawDetections(
-        boxes=[[10, 10, 30, 40], [-5, 5, 40, 200], [np.inf, 0, 1, 1], [5, 5, 5, 9], [50, 5, 90, 60]],
+        boxes=[[10, 10, 30, 40], [-5, 5, 40, 200], [np.inf, 0, 1, 1], [5, 5, 5, 9], [50, 5, 90, 9]],
         scores=[1.2, 0.5, 0.9, 0.9, 0.8],
         labels=[1, 2, 1, 1, 7],
         masks=[mask, stray, None, None, None],
-        boxes3d=[[0, 1, 10, 1.5, 1.6, 3.9, 0], [0, 1, 10, -1, 1, 1, 0], [np.nan] * 7, [np.nan] * 7, [np.nan] * 7],
-    )  # fmt: skip
+        boxes3d=[[0, 1, 10, 1.5, 1.6, 3.9, 0], [0, 1, 10, -1, 1, 1, 0], none, none, none],
+    )
     dets, report = repair_detections(raw, W, H)
     assert isinstance(dets, Detections) and len(dets) == 2
     np.testing.assert_array_equal(dets.boxes, [[10, 10, 30, 40], [0, 5, 40, H]])

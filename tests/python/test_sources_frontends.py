@@ -215,7 +215,8 @@ def weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
     MaskRCNN(random_init=True).save(folder / "maskrcnn_r50_fpn.pth")
     torch.save({"model": DD3D(random_init=True).state_dict()}, folder / "dd3d_dla34_kitti.pth")
     bts = BTS(random_init=True).model.state_dict()
-    torch.save({"model": {"module." + k: v for k, v in bts.items()}}, folder / "bts_densenet161_kitti.pth")  # fmt: skip
+    bts_file = folder / "bts_densenet161_kitti.pth"
+    torch.save({"model": {"module." + k: v for k, v in bts.items()}}, bts_file)
     return folder
 
 

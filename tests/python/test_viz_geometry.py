@@ -13,9 +13,9 @@ from scipy.spatial.transform import Rotation
 from motslam import PinholeCamera
 from motslam.data import TrackingLabels
 from motslam.eval import evaluate_trajectory
+from motslam.eval.trajectory import STRAIGHT_PATH_METHOD
 from motslam.frame import Detections
 from motslam.viz import draw_overlay, plot_trajectory, projected_box_edges, write_gif
-from motslam.eval.trajectory import STRAIGHT_PATH_METHOD
 from motslam.viz.align import align_sim3, associate
 from motslam.viz.overlay import BACKGROUND_COLOUR, FOREGROUND_COLOUR, id_colour
 from motslam.viz.report import orb_keypoints_by_mask

@@ -217,8 +217,8 @@ class CocoRleMasks:
         for seg in segs:
             counts = seg["counts"]
             if isinstance(counts, list):  # uncompressed RLE
-                h, w = seg["size"]  # type: ignore[misc]
-                seg = self._rle.frPyObjects(seg, h, w)
+                height, width = (int(v) for v in seg["size"])  # type: ignore[attr-defined]
+                seg = self._rle.frPyObjects(seg, height, width)
             elif isinstance(counts, str):
                 seg = {"size": seg["size"], "counts": counts.encode("ascii")}
             try:

@@ -39,9 +39,9 @@ def as_loader(source: Loader | Sequence | str | os.PathLike[str]) -> Loader:
         return source
     if isinstance(source, Sequence):
         return SequenceLoader(source.root, sequence=source)
-    from motslam.loaders.detect import open_loader
+    from motslam.loaders.detect import load_source
 
-    return open_loader(source)
+    return load_source(source)
 
 
 class Frontend(ABC):

@@ -15,7 +15,7 @@ any front-end (:mod:`motslam.frontends`) runs over any loader and adds depth and
 from __future__ import annotations
 
 from motslam.loaders.base import FrameTruth, Loader
-from motslam.loaders.detect import detect_layout, open_loader
+from motslam.loaders.detect import detect_layout, load_source, open_loader
 from motslam.loaders.image_folder import ImageFolderLoader, parse_intrinsics
 from motslam.loaders.kitti_raw import KittiRawLoader, read_raw_calib, read_raw_timestamps
 from motslam.loaders.kitti_tracking import KittiTrackingLoader
@@ -33,6 +33,7 @@ __all__ = [
     "VIDEO_SUFFIXES",
     "VideoLoader",
     "detect_layout",
+    "load_source",
     "open_loader",
     "parse_intrinsics",
     "read_raw_calib",

@@ -55,7 +55,7 @@ def open_loader(
     frontend: str = "none",
     seed: int = 0,
 ) -> Loader | Frontend:
-    """The loader of ``path`` (layout from :func:`detect_layout`).
+    """The loader of ``path`` (:func:`load_source`), or a front-end over it.
 
     Args:
         path: a sequence folder, a KITTI raw drive, a KITTI tracking root, a folder of
@@ -66,6 +66,22 @@ def open_loader(
             front-end over it (:func:`motslam.frontends.make_frontend`), whatever the layout.
         seed: seed of the oracle's noise.
     """
+    loader = load_source(path, seq=seq, intrinsics=intrinsics)
+    if frontend == "none":
+        return loader
+    from motslam.frontends import make_frontend
+
+    return make_frontend(frontend, loader, seed=seed)
+
+
+def load_source(
+    path: str | os.PathLike[str],
+    *,
+    seq: int | str | None = None,
+    intrinsics: str | tuple[float, float, float, float] | None = None,
+) -> Loader:
+    """The loader of ``path``, layout from :func:`detect_layout` (arguments as
+    :func:`open_loader`'s)."""
     from motslam.loaders.image_folder import ImageFolderLoader
     from motslam.loaders.kitti_raw import KittiRawLoader
     from motslam.loaders.kitti_tracking import KittiTrackingLoader
@@ -90,8 +106,4 @@ def open_loader(
             loader = ImageFolderLoader(path, intrinsics)
         else:
             loader = VideoLoader(path, intrinsics)
-    if frontend == "none":
-        return loader
-    from motslam.frontends import make_frontend
-
-    return make_frontend(frontend, loader, seed=seed)
+    return loader
