@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Installs everything motslam needs on a fresh Debian machine: the C++ libraries from
 # Debian's packages, a virtual environment in .venv, and the package itself.
-#   scripts/install.sh          the package and its runtime dependencies
+#   scripts/install.sh          the package, its runtime dependencies, video input (PyAV) and
+#                               COCO masks (pycocotools)
 #   scripts/install.sh --dev    also the test tools and the neural-network stack (torch)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-extras=""
-if [[ "${1:-}" == "--dev" ]]; then extras="[neural,viz,test]"; fi
+extras="[video,coco]"
+if [[ "${1:-}" == "--dev" ]]; then extras="[video,coco,neural,viz,test]"; fi
 
 apt_packages=(
   g++ pkg-config python3-venv python3-dev
