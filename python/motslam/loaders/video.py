@@ -92,13 +92,14 @@ class VideoLoader(Loader):
         self._frames: Iterator[Any] | None = None
         self._buffer: Any = None  # a decoded frame past the one last asked for
         self._pos = -1  # the last frame the open decoder gave
+        self._last: tuple[int, npt.NDArray[np.uint8]] | None = None
 
     def __len__(self) -> int:
         return int(self._pts.shape[0])
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        state.update(_container=None, _frames=None, _buffer=None, _pos=-1)
+        state.update(_container=None, _frames=None, _buffer=None, _pos=-1, _last=None)
         return state
 
     @functools.cached_property
@@ -144,6 +145,13 @@ class VideoLoader(Loader):
 
     def image(self, i: int) -> npt.NDArray[np.uint8]:
         j = self._index(i)
+        if self._last is not None and self._last[0] == j:
+            return self._last[1]  # a front-end reads its frame again (the networks' input)
+        image = self._decode(j)
+        self._last = (j, image)
+        return image
+
+    def _decode(self, j: int) -> npt.NDArray[np.uint8]:
         if self._frames is None or j <= self._pos or j > self._pos + _SEEK_AHEAD:
             self._open_at(j)
         assert self._frames is not None
