@@ -26,7 +26,8 @@ from motslam.frontends.repair import RawDetections, RepairReport, repair_detecti
 
 if TYPE_CHECKING:
     from motslam._core import PinholeCamera
-    from motslam.loaders.base import Loader
+    from motslam.data import TrackingLabels
+    from motslam.loaders.base import FrameTruth, Loader
 
 
 def as_loader(source: Loader | Sequence | str | os.PathLike[str]) -> Loader:
@@ -81,6 +82,20 @@ class Frontend(ABC):
     def name(self) -> str:
         """The source's name."""
         return self.source.name
+
+    @property
+    def gt_poses(self) -> npt.NDArray[np.float64] | None:
+        """The source's ground-truth ``T_wc`` (N, 4, 4), or None."""
+        return self.source.gt_poses
+
+    @property
+    def gt_labels(self) -> TrackingLabels | None:
+        """The source's ground-truth objects, or None."""
+        return self.source.gt_labels
+
+    def truth(self, i: int) -> FrameTruth:
+        """The source's ground truth of frame ``i``."""
+        return self.source.truth(i)
 
     @abstractmethod
     def depth(self, i: int) -> npt.NDArray[np.float32] | None:
