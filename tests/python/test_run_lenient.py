@@ -197,8 +197,9 @@ def test_runs_complete_without_gaps_and_count_every_defect(
         if i in bad:
             continue
         for d in defects:
-            if d in DEFECTS:
+            if d in DEFECTS and d != "depth_wrong_size":
                 expected[DEFECTS[d]] += 1
+        expected["depth_wrong_size"] += "depth_wrong_size" in defects  # one depth map a frame
     expected.update(base)
     dropped = {k: v for k, v in info["lenient"]["dropped"].items() if v}
     assert dropped == {k: v for k, v in expected.items() if v}
