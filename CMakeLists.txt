@@ -26,6 +26,14 @@ if(MOTSLAM_SANITIZE)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
+# One version for the library and the package: pyproject.toml's (scikit-build-core passes it).
+if(DEFINED SKBUILD_PROJECT_VERSION)
+  set(MOTSLAM_VERSION "${SKBUILD_PROJECT_VERSION}")
+else()
+  file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml MOTSLAM_VERSION_LINE REGEX "^version = ")
+  string(REGEX REPLACE "^version = \"([^\"]+)\".*" "\\1" MOTSLAM_VERSION "${MOTSLAM_VERSION_LINE}")
+endif()
+
 # The engine: a plain C++ library that knows nothing of Python.
 file(GLOB_RECURSE MOTSLAM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/*.cc)
 add_library(motslam_core STATIC ${MOTSLAM_CORE_SOURCES})
@@ -33,6 +41,7 @@ target_include_directories(motslam_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/i
 target_link_libraries(motslam_core PUBLIC Eigen3::Eigen Ceres::ceres ${OpenCV_LIBS})
 target_include_directories(motslam_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_options(motslam_core PRIVATE ${MOTSLAM_WARNINGS})
+target_compile_definitions(motslam_core PUBLIC MOTSLAM_VERSION="${MOTSLAM_VERSION}")
 
 if(MOTSLAM_BUILD_PYTHON)
   find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
