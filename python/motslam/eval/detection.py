@@ -179,8 +179,13 @@ def _accumulate(images: list[_Image], thresholds: FloatArray, thr: float) -> Int
     return pr
 
 
-def _devkit_thresholds(scores: FloatArray, num_gt: int) -> FloatArray:
-    """The devkit's ``getThresholds``: scores at (about) recall 0, 1/40, ..., 1."""
+def devkit_thresholds(scores: FloatArray, num_gt: int) -> FloatArray:
+    """The devkit's ``getThresholds``: scores at (about) recall 0, 1/40, ..., 1.
+
+    Entry ``k`` is the score whose recall (of the true positives' scores over ``num_gt``)
+    lies nearest ``k / 40``, that recall being 1/40 added ``k`` times; AB3DMOT's tracking
+    sweep (:mod:`motslam.eval.kitti_mot`) samples its score thresholds the same way.
+    """
     v = np.sort(scores)[::-1]
     out: list[float] = []
     current = 0.0
@@ -196,7 +201,7 @@ def _devkit_thresholds(scores: FloatArray, num_gt: int) -> FloatArray:
 
 def _ap_devkit(images: list[_Image], num_gt: int, thr: float) -> tuple[float, FloatArray]:
     scores = np.asarray([s for im in images for s in _tp_scores(im, thr)], dtype=np.float64)
-    thresholds = _devkit_thresholds(scores, num_gt)
+    thresholds = devkit_thresholds(scores, num_gt)
     precision = np.zeros(N_SAMPLE_PTS)
     if len(thresholds):
         pr = _accumulate(images, thresholds, thr)
