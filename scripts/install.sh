@@ -34,4 +34,8 @@ python=${PYTHON:-python3}
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.12" ninja cmake
 # constraints.txt pins every package to the versions tested together on these machines.
 .venv/bin/python -m pip install -q --no-build-isolation -c constraints.txt ".${extras}"
+# TrackEval (HOTA in `motslam eval`) without its declared dependencies: its wheel asks for the
+# GUI build of OpenCV beside motslam's headless one, and its KITTI code needs only numpy and
+# scipy. So it is not in pyproject.toml's dependencies; constraints.txt pins it.
+.venv/bin/python -m pip install -q --no-deps -c constraints.txt trackeval
 echo "motslam installed in $(pwd)/.venv"
