@@ -11,12 +11,16 @@ angle ``alpha = ry - atan2(x, z)`` wrapped to (-pi, pi] (the KITTI devkit's conv
 against the simulator's and KITTI's own labels). The 2D box is the track's. An object without
 a pose (or a frame logged without ``T_wc``) keeps the devkit's "not given" values (dims -1,
 location -1000, ry and alpha -10), which the evaluation recognises and skips in 3D.
+
+The score column is the track's confidence in that frame, :func:`track_confidence` of the
+scores of the detections it was matched to so far (the mean), so a threshold on it (AB3DMOT's
+sweep in :mod:`motslam.eval.kitti_mot`, a score cut) keeps or drops whole tracks.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -76,16 +80,31 @@ def object_box3d(obj: Any, T_wc: npt.ArrayLike | None) -> FloatArray | None:
     return object_boxes3d(T, T_wo[None], dims[None])[0]
 
 
+def track_confidence(detection_scores: Sequence[float]) -> float:
+    """A track's confidence in a frame: the mean score of the detections it was matched to in
+    the frames it was reported so far, this one included.
+
+    A mean over the track's life rather than the frame's detection score: a track that lives
+    on weak detections stays weak, so ranking rows by it ranks tracks (docs/experiments.md
+    compares the two on KITTI replays).
+    """
+    if len(detection_scores) == 0:
+        raise ValueError("detection_scores: expected at least one score")
+    return float(np.mean(np.asarray(detection_scores, dtype=np.float64)))
+
+
 class TrackLog:
     """The tracked objects of a run; :meth:`add` once per frame, then :meth:`write`."""
 
     def __init__(self) -> None:
         self._rows: list[tuple[int, int, str, float, tuple[float, ...], tuple[float, ...]]] = []
+        self._detection_scores: dict[int, list[float]] = {}
 
     def add(self, frame: int, objects: Iterable[Any], T_wc: npt.ArrayLike | None = None) -> None:
-        """Record the ``objects`` of a step (``track_id``, ``label``, ``score``, ``box``; with
-        ``has_pose``, ``T_wo``, ``dims`` a 3D box) seen from the camera pose ``T_wc`` (4, 4) of
-        the frame (None: 2D rows only)."""
+        """Record the ``objects`` of a step (``track_id``, ``label``, ``score`` of the matched
+        detection, ``box``; with ``has_pose``, ``T_wo``, ``dims`` a 3D box) seen from the camera
+        pose ``T_wc`` (4, 4) of the frame (None: 2D rows only). A row's score is the
+        :func:`track_confidence` of the track's detection scores so far."""
         if T_wc is not None:
             T = np.asarray(T_wc, dtype=np.float64)
             if T.shape != (4, 4):
@@ -96,12 +115,14 @@ class TrackLog:
                 raise ValueError(f"objects: unknown class id {label} (expected {CLASS_NAMES})")
             x1, y1, x2, y2 = (float(v) for v in np.asarray(obj.box, np.float64).reshape(4))
             box3d = object_box3d(obj, T_wc)
+            scores = self._detection_scores.setdefault(int(obj.track_id), [])
+            scores.append(float(obj.score))
             self._rows.append(
                 (
                     int(frame),
                     int(obj.track_id),
                     CLASS_NAMES[label],
-                    float(obj.score),
+                    track_confidence(scores),
                     (x1, y1, x2, y2),
                     NO_BOX3D if box3d is None else tuple(float(v) for v in box3d),
                 )
@@ -135,7 +156,7 @@ class TrackLog:
         )
 
     def write(self, path: str | os.PathLike[str]) -> Path:
-        """Write ``tracks.txt`` (KITTI tracking format, with scores)."""
+        """Write ``tracks.txt`` (KITTI tracking format, with the track confidences)."""
         path = Path(path)
         write_tracking_labels(path, self.labels())
         return path

@@ -12,7 +12,7 @@ import motslam.sim
 from motslam.data import read_tracking_labels
 from motslam.eval import evaluate_results
 from motslam.run import run_sequence
-from motslam.tracks import TrackLog, has_3d
+from motslam.tracks import TrackLog, has_3d, track_confidence
 
 
 @dataclass
@@ -33,9 +33,20 @@ def test_rows_round_trip_with_kitti_placeholders(tmp_path: Path) -> None:
     assert back.track_id.tolist() == [3, 3, 7]
     assert back.type.tolist() == ["Car", "Car", "Pedestrian"]
     np.testing.assert_array_equal(back.bbox[0], [10.5, 20.25, 50.0, 80.125])
-    np.testing.assert_array_equal(back.score, [0.95, 0.97, 0.91])
+    # the score column is each track's mean detection score so far
+    np.testing.assert_allclose(back.score, [0.95, (0.95 + 0.97) / 2, 0.91], rtol=0, atol=1e-15)
     assert np.all(back.dims == -1) and np.all(back.location == -1000)
     assert not has_3d(back)
+
+
+def test_track_confidence_is_the_running_mean_of_detection_scores() -> None:
+    log = TrackLog()
+    for f, s in enumerate([0.9, 0.5, 1.0, 0.2]):
+        log.add(f, [Obj(4, 1, s, (0, 0, 10, 10))])
+    np.testing.assert_allclose(log.labels().score, [0.9, 0.7, 0.8, 0.65])
+    assert track_confidence([0.3]) == 0.3
+    with pytest.raises(ValueError, match="detection_scores"):
+        track_confidence([])
 
 
 def test_unknown_class_is_named() -> None:
