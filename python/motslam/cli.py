@@ -1,4 +1,5 @@
-"""The ``motslam`` command line: ``demo``, ``run``, ``synth``, ``eval`` and ``plot``.
+"""The ``motslam`` command line: ``demo``, ``run``, ``synth``, ``eval``, ``eval-tracks`` and
+``plot``.
 
 Each sub-command is a thin shell over a library function, so everything the command line does
 can also be done from Python.
@@ -105,6 +106,51 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     metrics = evaluate_results(args.result_dir, gt)
     print(json.dumps(metrics, indent=2) if args.json else format_metrics(metrics))
     print(f"wrote {args.result_dir / 'metrics.json'}", file=sys.stderr)
+    return 0
+
+
+def _add_eval_tracks(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "eval-tracks",
+        help="score a folder of KITTI-format tracks (any tracker's) against KITTI label_02",
+        description="KITTI-rules MOT counted as AB3DMOT's evaluator counts it (3D IoU 0.25, "
+        "2D IoU 0.5), AB3DMOT's sAMOTA/AMOTA/AMOTP score sweep and TrackEval's HOTA of "
+        "TRACKS_DIR/SEQ.txt (KITTI tracking rows, the track score in the 18th column) against "
+        "LABEL_DIR/SEQ.txt, pooled over the sequences and per sequence.",
+    )
+    p.add_argument("tracks_dir", type=Path, help="folder of SEQ.txt track files")
+    p.add_argument("--labels", required=True, type=Path, help="KITTI tracking label_02 folder")
+    p.add_argument(
+        "--seqs",
+        default=None,
+        help="sequences, e.g. 0000-0010 or 0001,0005 (default: every .txt in TRACKS_DIR)",
+    )
+    p.add_argument("--classes", default="Car", help="KITTI classes, comma-separated (Car)")
+    p.add_argument(
+        "--score-cut",
+        type=float,
+        default=None,
+        help="fixed track-score threshold evaluated beside the sweep (AB3DMOT's Car: 3.240738)",
+    )
+    p.add_argument("--json", type=Path, default=None, help="also write the metrics here")
+    p.set_defaults(func=_cmd_eval_tracks)
+
+
+def _cmd_eval_tracks(args: argparse.Namespace) -> int:
+    from motslam.eval import write_metrics_json
+    from motslam.eval.benchmark import evaluate_tracks_folder, parse_sequences
+    from motslam.eval.report import format_benchmark
+
+    res = evaluate_tracks_folder(
+        args.tracks_dir,
+        args.labels,
+        None if args.seqs is None else parse_sequences(args.seqs),
+        [c.strip() for c in args.classes.split(",") if c.strip()],
+        args.score_cut,
+    )
+    print(format_benchmark(res))
+    if args.json is not None:
+        print(f"wrote {write_metrics_json(args.json, res)}", file=sys.stderr)
     return 0
 
 
@@ -387,6 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_synth(sub)
     _add_eval(sub)
+    _add_eval_tracks(sub)
     _add_plot(sub)
     return parser
 

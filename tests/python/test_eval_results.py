@@ -73,6 +73,20 @@ def test_ground_truth_as_result_is_perfect(tmp_path: Path) -> None:
     for metric in ("bev", "3d", "2d"):
         ap = m["detection"]["Car"][metric]
         assert (ap["easy"], ap["moderate"], ap["hard"]) == (100.0, 100.0, 100.0)
+    # the field's figures beside them: AB3DMOT's counting, its sweep, TrackEval's HOTA
+    for cls in ("Car", "Pedestrian"):
+        for mode in ("2d", "3d"):
+            k = m["kitti_mot"][cls][mode]["overall"]
+            assert (k["mota"], k["fp"], k["fn"]) == (pytest.approx(1.0), 0, 0)
+            assert k["motp"] == pytest.approx(1.0)
+            assert k["num_gt"] == m["tracking"][cls][mode]["num_gt"]
+        assert m["hota"][cls]["overall"]["hota"] == pytest.approx(1.0)
+    sweep = m["score_sweep"]["Car"]
+    # every recall position reached with exact boxes; the sampled recall counts the matches
+    # on ignored cars (320 of 535 here), so a perfect tracker's sAMOTA stays far from 1
+    assert len(sweep["curve"]) == 40 and sweep["amotp"] == pytest.approx(1.0)
+    assert sweep["best"]["mota"] == pytest.approx(1.0)
+    assert sweep["fixed"]["threshold"] == 0.9
     written = json.loads(
         (res / "metrics.json").read_text(),
         parse_constant=lambda c: pytest.fail(f"metrics.json holds {c}"),
@@ -137,4 +151,8 @@ def test_format_metrics_prints_paper_tables(tmp_path: Path) -> None:
     car_rows = [line.split() for line in lines if line.startswith("Car")]
     assert ["Car", "80.58", "100.00", "100.00", "100.00", "100.00", "100.00"] == car_rows[0]
     assert car_rows[1][:5] == ["Car", "0.8362", "0.5996", "1.0000", "1.0000"]
+    # KITTI MOT (3D, 2D), the score sweep and HOTA follow, in percent
+    assert car_rows[2][:5] == ["Car", "3D", "0.25", "100.00", "100.00"]
+    assert car_rows[3][:4] == ["Car", "2D", "0.5", "100.00"]
+    assert car_rows[5][:2] == ["Car", "100.00"] and "HOTA" in text and "sAMOTA" in text
     assert format_metrics({}) == "no metrics\n"

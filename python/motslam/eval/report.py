@@ -2,8 +2,10 @@
 
 Camera: APE (translation RMSE, m), R.RPE (rotation RMSE per frame, rad; degrees beside it) and
 T.RPE (translation RMSE per frame, m), for Sim(3) and SE(3) alignment. Objects: AP_bv and AP_3D
-(%) Easy / Moderate / Hard; CLEAR MOT MOTP (mean IoU) and MOTA in 2D and 3D, with ID switches,
-FP and FN.
+(%) Easy / Moderate / Hard; the paper's CLEAR MOT (motmetrics) MOTP (mean IoU) and MOTA in 2D
+and 3D, with ID switches, FP and FN. Then the 3D MOT field's figures, in percent as the field
+prints them: KITTI-rules MOT counted as AB3DMOT's evaluator counts it, AB3DMOT's score sweep
+(sAMOTA, AMOTA, AMOTP) and TrackEval's HOTA.
 """
 
 from __future__ import annotations
@@ -123,9 +125,127 @@ def _tracking(trk: dict[str, Any]) -> list[str]:
             ]
         )
     return [
-        "CLEAR MOT (2D IoU >= 0.5, 3D IoU >= 0.25; MOTP = mean IoU of matches)",
+        "CLEAR MOT, the paper's (motmetrics; 2D IoU >= 0.5, 3D IoU >= 0.25; MOTP = mean IoU "
+        "of matches)",
         *_table(header, rows),
     ]
+
+
+def _pct(value: Any) -> str:
+    return "-" if value is None else _f(100.0 * float(value), 2)
+
+
+def _kitti_mot(per_class: dict[str, Any]) -> list[str]:
+    header = ["class", "mode", "MOTA", "MOTP", "TP", "FP", "FN", "IDS", "FRAG", "GT", "MT", "ML"]
+    rows = []
+    for cls, per in per_class.items():
+        for mode in ("3d", "2d"):
+            if mode not in per:
+                continue
+            m = per[mode]["overall"]
+            rows.append(
+                [
+                    cls,
+                    f"{mode.upper()} {per[mode]['iou_threshold']:g}",
+                    _pct(m["mota"]),
+                    _pct(m["motp"]),
+                    *(str(m[k]) for k in ("tp", "fp", "fn", "id_switches", "fragmentations")),
+                    str(m["num_gt"]),
+                    _pct(m["mostly_tracked"]),
+                    _pct(m["mostly_lost"]),
+                ]
+            )
+    return [
+        "KITTI MOT, official rules counted as AB3DMOT's evaluator (%; MOTP = mean IoU of all "
+        "matches; TP includes matches on ignored objects, GT = objects after the ignore rules)",
+        *_table(header, rows),
+    ]
+
+
+def _sweep(per_class: dict[str, Any]) -> list[str]:
+    header = ["class", "sAMOTA", "AMOTA", "AMOTP", "best MOTA", "at score", "cut MOTA", "cut"]
+    rows = []
+    for cls, sw in per_class.items():
+        best, fixed = sw["best"], sw.get("fixed")
+        rows.append(
+            [
+                cls,
+                _pct(sw["samota"]),
+                _pct(sw["amota"]),
+                _pct(sw["amotp"]),
+                _pct(best["mota"]),
+                "all" if best["threshold"] is None else _f(best["threshold"]),
+                _pct(fixed["mota"]) if fixed else "-",
+                _f(fixed["threshold"]) if fixed else "-",
+            ]
+        )
+    n = next(iter(per_class.values()))["recall_points"]
+    return [
+        f"Score sweep, AB3DMOT's (%; 3D IoU 0.25, track mean scores at {n} recall points; best "
+        "over those thresholds, cut = the fixed score cut)",
+        *_table(header, rows),
+    ]
+
+
+def _hota(per_class: dict[str, Any]) -> list[str]:
+    keys = ("hota", "deta", "assa", "detre", "detpr", "assre", "asspr", "loca", "idf1")
+    names = ("HOTA", "DetA", "AssA", "DetRe", "DetPr", "AssRe", "AssPr", "LocA", "IDF1")
+    rows = [[cls, *(_pct(h["overall"][k]) for k in keys)] for cls, h in per_class.items()]
+    return [
+        "HOTA, TrackEval's KITTI 2D evaluation (%; means over IoU 0.05 ... 0.95)",
+        *_table(["class", *names], rows),
+    ]
+
+
+def _per_sequence(cls: str, per: dict[str, Any], hota: dict[str, Any] | None) -> list[str]:
+    header = ["sequence", "MOTA 3D", "MOTP 3D", "FP 3D", "FN 3D", "IDS 3D", "GT", "MOTA 2D"]
+    header += ["HOTA"] if hota else []
+    rows = []
+    for name, m2 in per["2d"]["sequences"].items():
+        m3 = per["3d"]["sequences"][name] if "3d" in per else None
+        row = [name]
+        row += [_pct(m3["mota"]), _pct(m3["motp"])] if m3 else ["-", "-"]
+        row += [str(m3[k]) for k in ("fp", "fn", "id_switches")] if m3 else ["-"] * 3
+        row += [str(m2["num_gt"]), _pct(m2["mota"])]
+        row += [_pct(hota["sequences"][name]["hota"])] if hota else []
+        rows.append(row)
+    return [f"{cls} per sequence (KITTI MOT as above; HOTA by TrackEval)", *_table(header, rows)]
+
+
+def _blocks(metrics: dict[str, Any]) -> list[list[str]]:
+    """The field's tables (KITTI MOT, score sweep, HOTA) of a metrics dict."""
+    blocks = []
+    if metrics.get("kitti_mot"):
+        blocks.append(_kitti_mot(metrics["kitti_mot"]))
+    if metrics.get("score_sweep"):
+        blocks.append(_sweep(metrics["score_sweep"]))
+    if metrics.get("hota"):
+        blocks.append(_hota(metrics["hota"]))
+    return blocks
+
+
+def _join(blocks: list[list[str]], notes: list[str]) -> str:
+    if notes:
+        blocks.append(["Notes:", *(f"- {n}" for n in notes)])
+    if not blocks:
+        return "no metrics\n"
+    return "\n\n".join("\n".join(b) for b in blocks) + "\n"
+
+
+def format_benchmark(res: dict[str, Any]) -> str:
+    """Format :func:`motslam.eval.benchmark.evaluate_tracks_folder`'s dict: the overall tables,
+    then each class per sequence."""
+    blocks = [
+        [
+            f"{res['tracks_dir']} against {res['labels_dir']}: {len(res['sequences'])} "
+            f"sequences ({', '.join(res['sequences'])})"
+        ],
+        *_blocks(res),
+    ]
+    for cls, per in res.get("kitti_mot", {}).items():
+        if "sequences" in per["2d"]:
+            blocks.append(_per_sequence(cls, per, res.get("hota", {}).get(cls)))
+    return _join(blocks, res.get("notes") or [])
 
 
 def format_metrics(metrics: dict[str, Any]) -> str:
@@ -140,9 +260,5 @@ def format_metrics(metrics: dict[str, Any]) -> str:
         blocks.append(_detection(metrics["detection"]))
     if metrics.get("tracking"):
         blocks.append(_tracking(metrics["tracking"]))
-    notes = metrics.get("notes") or []
-    if notes:
-        blocks.append(["Notes:", *(f"- {n}" for n in notes)])
-    if not blocks:
-        return "no metrics\n"
-    return "\n\n".join("\n".join(b) for b in blocks) + "\n"
+    blocks += _blocks(metrics)
+    return _join(blocks, metrics.get("notes") or [])

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from motslam.data import read_kitti_poses, read_times, read_tracking_labels, read_tum_trajectory
+from motslam.eval.benchmark import MOTSLAM_SCORE_CUT, benchmark_tracks
 from motslam.eval.detection import kitti_ap
 from motslam.eval.tracking import DEFAULT_IOU, clear_mot
 from motslam.eval.trajectory import evaluate_trajectory
@@ -84,8 +85,10 @@ def evaluate_results(
     classes: Sequence[str] = DEFAULT_CLASSES,
     write: bool = True,
     ap_sampling: str = "devkit",
+    score_cut: float | None = MOTSLAM_SCORE_CUT,
 ) -> dict[str, Any]:
-    """All metrics of one run: camera trajectory, CLEAR MOT and KITTI AP.
+    """All metrics of one run: camera trajectory, CLEAR MOT, KITTI AP and the 3D MOT field's
+    figures (:func:`motslam.eval.benchmark.benchmark_tracks`).
 
     Args:
         result_dir: a ``motslam run`` output folder (``trajectory.txt``, ``tracks.txt``).
@@ -96,11 +99,15 @@ def evaluate_results(
         ap_sampling: ``"devkit"`` or ``"exact"`` recall sampling of :func:`kitti_ap`; a note
             warns when a level has fewer than 40 ground-truth boxes, where the devkit's
             sampling under-reports.
+        score_cut: the fixed track-score threshold of the score sweep (None: none).
 
     Returns:
         ``{"result_dir", "seq_dir", "trajectory": evaluate_trajectory(...) or None,
         "tracking": {class: {"2d": clear_mot(...), "3d": clear_mot(...)}},
-        "detection": {class: {"bev": kitti_ap(...), "3d": ..., "2d": ...}}, "notes": [...]}``.
+        "detection": {class: {"bev": kitti_ap(...), "3d": ..., "2d": ...}},
+        "kitti_mot", "score_sweep", "hota": as benchmark_tracks(...) gives them (overall
+        figures), "notes": [...]}``. ``tracking`` is the paper's CLEAR MOT (motmetrics),
+        ``kitti_mot`` the same rules counted as AB3DMOT's evaluator counts them.
         Detection uses IoU 0.25 for ``bev`` and ``3d`` and 0.5 for ``2d``; tracking 0.5 in 2D
         and 0.25 in 3D. 3D metrics (``3d`` tracking, ``bev`` and ``3d`` AP) score the rows
         of ``tracks.txt`` that give a 3D box (KITTI's -1 dimensions mark a 2D-only row, e.g. an
@@ -119,6 +126,9 @@ def evaluate_results(
         "trajectory": _trajectory_metrics(result, seq, notes),
         "tracking": {},
         "detection": {},
+        "kitti_mot": {},
+        "score_sweep": {},
+        "hota": {},
         "notes": notes,
     }
     tracks_path, labels_path = result / "tracks.txt", seq / "label_02.txt"
@@ -169,6 +179,12 @@ def evaluate_results(
                         f"{cls}: fewer than 40 ground-truth boxes for {', '.join(few)}; the "
                         "devkit's AP sampling under-reports there (ap_sampling='exact' does not)"
                     )
+        present = [c for c in classes if np.any(gt.type == c) or np.any(hyp.type == c)]
+        field = benchmark_tracks(
+            {"seq": (gt, hyp)}, present, score_cut=score_cut, per_sequence=False
+        )
+        notes += field.pop("notes")
+        metrics.update(field)
     if write:
         write_metrics_json(result / "metrics.json", metrics)
     return metrics
