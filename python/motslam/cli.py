@@ -132,6 +132,14 @@ def _add_eval_tracks(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         default=None,
         help="fixed track-score threshold evaluated beside the sweep (AB3DMOT's Car: 3.240738)",
     )
+    p.add_argument(
+        "--cam2-calib",
+        type=Path,
+        default=None,
+        metavar="CALIB_DIR",
+        help="the tracks' 3D boxes are in rectified camera 2 (motslam's runs of KITTI "
+        "sources): move them into camera 0, label_02's frame, with CALIB_DIR/SEQ.txt",
+    )
     p.add_argument("--json", type=Path, default=None, help="also write the metrics here")
     p.set_defaults(func=_cmd_eval_tracks)
 
@@ -147,6 +155,7 @@ def _cmd_eval_tracks(args: argparse.Namespace) -> int:
         None if args.seqs is None else parse_sequences(args.seqs),
         [c.strip() for c in args.classes.split(",") if c.strip()],
         args.score_cut,
+        args.cam2_calib,
     )
     print(format_benchmark(res))
     if args.json is not None:

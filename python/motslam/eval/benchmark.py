@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motslam.data import read_tracking_labels
+from motslam.data import read_calib, read_tracking_labels
 from motslam.eval.hota import HOTA_CLASSES, hota_kitti
 from motslam.eval.kitti_mot import KittiMot
 
@@ -123,6 +123,7 @@ def evaluate_tracks_folder(
     seqs: Sequence[str] | None = None,
     classes: Sequence[str] = ("Car",),
     score_cut: float | None = None,
+    camera2_calib: str | Path | None = None,
 ) -> dict[str, Any]:
     """:func:`benchmark_tracks` of a folder of KITTI-format tracks (``SEQ.txt``, one file per
     sequence, the score in the 18th column) against a ``label_02`` folder of the same names.
@@ -134,6 +135,9 @@ def evaluate_tracks_folder(
             from either folder is a ``ValueError``.
         classes: KITTI classes evaluated.
         score_cut: fixed track-score threshold beside the sweep.
+        camera2_calib: a KITTI tracking ``calib`` folder when the tracks' 3D boxes are in
+            rectified camera 2 (motslam's runs of KITTI sources): they are moved into camera 0,
+            the frame of ``label_02``, by ``CALIB/SEQ.txt``'s camera-2 offset (about 6 cm).
 
     Returns:
         ``benchmark_tracks(...)`` with ``"tracks_dir"``, ``"labels_dir"`` and ``"sequences"``.
@@ -152,6 +156,13 @@ def evaluate_tracks_folder(
             raise ValueError(f"tracks_dir: no tracks {t} for sequence {name}")
         if not g.is_file():
             raise ValueError(f"labels: no ground truth {g} for sequence {name}")
-        pairs[name] = (read_tracking_labels(g), read_tracking_labels(t))
+        hyp = read_tracking_labels(t)
+        if camera2_calib is not None:
+            c = Path(camera2_calib) / f"{name}.txt"
+            if not c.is_file():
+                raise ValueError(f"camera2_calib: no calib {c} for sequence {name}")
+            given = hyp.has_box3d
+            hyp.location[given] -= read_calib(c).camera_offset(2)
+        pairs[name] = (read_tracking_labels(g), hyp)
     res = benchmark_tracks(pairs, classes, score_cut=score_cut)
     return {"tracks_dir": str(tracks), "labels_dir": str(labels), "sequences": names, **res}
