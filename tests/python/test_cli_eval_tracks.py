@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from label_rows import labels_from_rows
 
 from motslam.cli import main
-from motslam.data import write_tracking_labels
+from motslam.data import Calib, write_calib, write_tracking_labels
 from motslam.eval.benchmark import parse_sequences
 
 
@@ -54,6 +55,26 @@ def test_eval_tracks_scores_a_folder(tmp_path: Path, capsys) -> None:  # type: i
     assert m["score_sweep"]["Car"]["fixed"]["mota"] == pytest.approx(0.875)
     assert m["sequences"] == ["0000", "0001"]
     assert m["hota"]["Car"]["sequences"]["0000"]["hota"] == pytest.approx(1.0)
+
+
+def test_camera2_tracks_are_moved_into_camera0(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    labels, tracks = folders(tmp_path)
+    calib = tmp_path / "calib"
+    calib.mkdir()
+    # camera 2 at x_cam2 = x_cam0 + 3 m (fx 700): boxes written there overlap their cars by
+    # 3D IoU 1/7 only, under the 0.25 of a match
+    P2 = np.array([[700.0, 0, 600, 700.0 * 3.0], [0, 700.0, 180, 0], [0, 0, 1, 0]])
+    rows = [dict(car(f, 7, f), location=[f + 3.0, 1.6, 20.0]) for f in range(5)]
+    write_tracking_labels(tracks / "0000.txt", labels_from_rows(rows))
+    write_calib(calib / "0000.txt", Calib(P2=P2))
+    args = ["eval-tracks", str(tracks), "--labels", str(labels), "--seqs", "0000"]
+    out = tmp_path / "m.json"
+    assert main([*args, "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["kitti_mot"]["Car"]["3d"]["overall"]["tp"] == 0
+    assert main([*args, "--cam2-calib", str(calib), "--json", str(out)]) == 0
+    k3 = json.loads(out.read_text())["kitti_mot"]["Car"]["3d"]["overall"]
+    assert (k3["tp"], k3["mota"], k3["motp"]) == (5, 1.0, pytest.approx(1.0))
+    capsys.readouterr()
 
 
 def test_eval_tracks_names_what_is_missing(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
