@@ -155,6 +155,9 @@ def test_bad_arguments_raise() -> None:
         KittiMot({"s": (gt, hyp)}, iou_threshold=0.0)
     with pytest.raises(ValueError, match="sequences"):
         KittiMot({})
+    # a row without a track id is no hypothesis (the devkit skips it)
+    untracked = labels_from_rows([dict(frame=0, track_id=-1, bbox=A)])
+    assert kitti_mot(gt, untracked, mode="2d")["num_hypotheses"] == 0
     twice = labels_from_rows([dict(frame=0, track_id=5, bbox=A), dict(frame=0, track_id=5, bbox=B)])
     with pytest.raises(ValueError, match="hyp: track ids must be unique"):
         kitti_mot(gt, twice, mode="2d")

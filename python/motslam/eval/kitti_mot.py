@@ -46,7 +46,8 @@ threshold is the first with the highest MOTA above 0 (none: all tracks).
 
 Boxes: ``"3d"`` uses :func:`motslam.eval.iou.iou_3d` (rows without a 3D box cannot match),
 ``"2d"`` :func:`motslam.eval.iou.iou_2d`. Frames are those where the ground truth or the
-tracks have a row.
+tracks have a row; rows with track id -1 (``DontCare`` regions aside) are skipped, as the
+devkit skips them.
 """
 
 from __future__ import annotations
@@ -121,9 +122,10 @@ def _track_means(track_id: IntArray, score: FloatArray) -> FloatArray:
 def _prepare(gt: TrackingLabels, hyp: TrackingLabels, class_name: str, mode: str) -> _Sequence:
     distractors = DISTRACTORS.get(class_name, ())
     types = (class_name, *distractors)
-    g_all = gt.select(np.isin(gt.type, types))
+    # rows without a track id (-1) are no objects to the devkit, DontCare regions aside
+    g_all = gt.select(np.isin(gt.type, types) & (gt.track_id >= 0))
     dc_all = gt.select(gt.type == "DontCare")
-    h_all = hyp.select(np.isin(hyp.type, types))
+    h_all = hyp.select(np.isin(hyp.type, types) & (hyp.track_id >= 0))
     g_frames = np.asarray(g_all.frame, np.int64)
     dc_frames = np.asarray(dc_all.frame, np.int64)
     h_frames = np.asarray(h_all.frame, np.int64)
@@ -148,7 +150,9 @@ def _prepare(gt: TrackingLabels, hyp: TrackingLabels, class_name: str, mode: str
         )
         low = np.abs(h.bbox[:, 3] - h.bbox[:, 1]) <= MIN_HEIGHT_PX
         dc = dc_all.bbox[dc_frames == f]
-        in_dc = np.any(ioa_2d(h.bbox, dc) > DONTCARE_IOA, axis=1) if len(dc) else low & False
+        in_dc = (
+            np.any(ioa_2d(h.bbox, dc) > DONTCARE_IOA, axis=1) if len(dc) else np.zeros(len(h), bool)
+        )
         frames.append(
             _Frame(
                 gt_ids=np.asarray(g.track_id, np.int64),
