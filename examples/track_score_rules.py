@@ -2,9 +2,10 @@
 
 ``tracks.txt`` holds each track's running mean detection score
 (:func:`motslam.tracks.track_confidence`); the frame's own detection score is recovered from two
-consecutive means of a track. Both rules are then scored against the sequence's labels with
-AB3DMOT's sweep (sAMOTA, AMOTA, AMOTP, best MOTA; 3D IoU 0.25) and KITTI AP_3D, which ranks the
-rows by the score (docs/experiments.md, "KITTI 3D MOT evaluation (issue 18)")::
+consecutive means of a track, and the mean over the track's whole life from those. The three
+rules are then scored against the sequence's labels with AB3DMOT's sweep (sAMOTA, AMOTA, AMOTP,
+best MOTA; 3D IoU 0.25; it averages a track's rows itself) and KITTI AP_3D, which ranks the rows
+by the score (docs/experiments.md, "KITTI 3D MOT evaluation (issue 18)")::
 
     python examples/track_score_rules.py RUN_DIR SEQ_DIR
 """
@@ -41,8 +42,16 @@ def main() -> None:
     gt = read_tracking_labels(args.seq_dir / "label_02.txt")
     tracks = read_tracking_labels(args.run_dir / "tracks.txt").sorted()
     tracks = tracks.select(tracks.type == "Car")
-    rules = {"running mean (tracks.txt)": tracks.score.copy(), "frame's detection": None}
-    rules["frame's detection"] = frame_scores(tracks)
+    frame = frame_scores(tracks)
+    whole = np.empty(len(tracks))
+    for tid in np.unique(tracks.track_id):
+        rows = tracks.track_id == tid
+        whole[rows] = frame[rows].mean()
+    rules = {
+        "running mean (tracks.txt)": tracks.score.copy(),
+        "frame's detection": frame,
+        "whole-life mean": whole,
+    }
     print("rule                       sAMOTA  AMOTA  AMOTP  best MOTA  AP_3D E/M/H")
     for name, score in rules.items():
         hyp = tracks.select(np.ones(len(tracks), bool))
