@@ -85,8 +85,9 @@ def track_confidence(detection_scores: Sequence[float]) -> float:
     the frames it was reported so far, this one included.
 
     A mean over the track's life rather than the frame's detection score: a track that lives
-    on weak detections stays weak, so ranking rows by it ranks tracks (docs/experiments.md
-    compares the two on KITTI replays).
+    on weak detections stays weak, so ranking rows by it ranks tracks; on five KITTI replays
+    it gave the better sAMOTA, by a little (docs/experiments.md, "KITTI 3D MOT evaluation
+    (issue 18)").
     """
     if len(detection_scores) == 0:
         raise ValueError("detection_scores: expected at least one score")
