@@ -210,3 +210,21 @@ class FrameInput:
                 f"detections: expected a motslam.Detections, got {type(self.detections).__name__}"
             )
         self.detections.check(size)
+
+    def engine_arguments(self) -> dict[str, Any]:
+        """The keyword arguments of the engine's ``step`` (and ``_core.check_frame``) for this
+        frame: its arrays as they are, the timestamp as a float (a ``ValueError`` naming it if
+        it is no longer a real number)."""
+        d = self.detections
+        if not isinstance(d, Detections):
+            raise ValueError(f"detections: expected a motslam.Detections, got {type(d).__name__}")
+        return {
+            "image": self.image,
+            "depth": self.depth,
+            "timestamp": seconds(self.timestamp),
+            "boxes": d.boxes,
+            "scores": d.scores,
+            "labels": d.labels,
+            "masks": d.masks,
+            "boxes3d": d.boxes3d,
+        }

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam import _core
-from motslam.frame import Detections, FrameInput, seconds
+from motslam.frame import FrameInput
 
 Config = _core.Config
 StepResult = _core.StepResult
@@ -50,20 +50,7 @@ class System:
         Raises ``ValueError`` for a bad field, and for a timestamp not greater than the
         previous accepted frame's; a rejected frame leaves the system unchanged.
         """
-        det = frame.detections
-        if not isinstance(det, Detections):
-            raise ValueError(f"detections: expected a motslam.Detections, got {type(det).__name__}")
-        out = self._engine.step(
-            frame.image,
-            depth=frame.depth,
-            timestamp=seconds(frame.timestamp),
-            boxes=det.boxes,
-            scores=det.scores,
-            labels=det.labels,
-            masks=det.masks,
-            boxes3d=det.boxes3d,
-        )
-        return out
+        return self._engine.step(**frame.engine_arguments())
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the whole state (settings, map, tracking, objects, trajectory) to ``path``.

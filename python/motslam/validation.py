@@ -34,7 +34,7 @@ max_depth``, ``max_keyframes`` 0 or at least ``max_local_keyframes_ba``.
 from __future__ import annotations
 
 from motslam import _core
-from motslam.frame import FrameInput, seconds
+from motslam.frame import FrameInput
 
 __all__ = ["validate_config", "validate_frame"]
 
@@ -51,18 +51,7 @@ def validate_frame(frame: FrameInput, camera: _core.PinholeCamera | None = None)
     if camera is None:
         h, w = frame.image.shape[:2]
         camera = _core.PinholeCamera(1.0, 1.0, 0.0, 0.0, int(w), int(h))
-    d = frame.detections
-    _core.check_frame(
-        camera,
-        frame.image,
-        depth=frame.depth,
-        timestamp=seconds(frame.timestamp),
-        boxes=d.boxes,
-        scores=d.scores,
-        labels=d.labels,
-        masks=d.masks,
-        boxes3d=d.boxes3d,
-    )
+    _core.check_frame(camera, **frame.engine_arguments())
 
 
 def validate_config(config: _core.Config) -> None:

@@ -64,7 +64,7 @@ def test_image_folder_in_name_order_with_times_and_poses(tmp_path: Path) -> None
     with pytest.raises(ValueError, match="'oracle' degrades ground-truth objects or depth"):
         open_loader(folder, intrinsics="1,1,0,0", frontend="oracle")
     write_kitti_poses(tmp_path / "short.txt", poses[:2])
-    with pytest.raises(ValueError, match="2 poses for 3 images"):
+    with pytest.raises(ValueError, match="2 poses for 3 frames"):
         _ = ImageFolderLoader(folder, (1, 1, 0, 0), poses=tmp_path / "short.txt").gt_poses
     with pytest.raises(ValueError, match="no image files"):
         ImageFolderLoader(tmp_path, (1, 1, 0, 0))

@@ -18,6 +18,7 @@ from motslam.data import (
     TrackingLabels,
     image_size,
     read_image,
+    read_kitti_poses,
     write_calib,
     write_kitti_poses,
     write_times,
@@ -43,6 +44,15 @@ class FrameTruth:
 
     T_wc: npt.NDArray[np.float64] | None
     labels: TrackingLabels | None
+
+
+def read_frame_poses(path: Path, frames: int) -> npt.NDArray[np.float64]:
+    """Ground-truth poses of a KITTI odometry poses file, one per frame; ``ValueError`` naming
+    the file when their count is not the recording's."""
+    poses = read_kitti_poses(path)
+    if poses.shape[0] != frames:
+        raise ValueError(f"{os.fspath(path)}: {poses.shape[0]} poses for {frames} frames")
+    return poses
 
 
 def image_files(folder: Path) -> list[Path]:

@@ -11,8 +11,13 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam._core import PinholeCamera
-from motslam.data import read_kitti_poses, read_times
-from motslam.loaders.base import DEFAULT_FRAME_PERIOD, ImageFileLoader, image_files
+from motslam.data import read_times
+from motslam.loaders.base import (
+    DEFAULT_FRAME_PERIOD,
+    ImageFileLoader,
+    image_files,
+    read_frame_poses,
+)
 
 
 def parse_intrinsics(text: str) -> tuple[float, float, float, float]:
@@ -90,9 +95,4 @@ class ImageFolderLoader(ImageFileLoader):
     def gt_poses(self) -> npt.NDArray[np.float64] | None:  # type: ignore[override]
         if self._poses_path is None:
             return None
-        poses = read_kitti_poses(self._poses_path)
-        if poses.shape[0] != len(self):
-            raise ValueError(
-                f"{os.fspath(self._poses_path)}: {poses.shape[0]} poses for {len(self)} images"
-            )
-        return poses
+        return read_frame_poses(self._poses_path, len(self))

@@ -23,8 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam._core import PinholeCamera
-from motslam.data import read_kitti_poses
-from motslam.loaders.base import Loader
+from motslam.loaders.base import Loader, read_frame_poses
 from motslam.loaders.image_folder import parse_intrinsics
 
 #: Frames decoded forward before a jump ahead seeks instead.
@@ -116,12 +115,7 @@ class VideoLoader(Loader):
     def gt_poses(self) -> npt.NDArray[np.float64] | None:  # type: ignore[override]
         if self._poses_path is None:
             return None
-        poses = read_kitti_poses(self._poses_path)
-        if poses.shape[0] != len(self):
-            raise ValueError(
-                f"{os.fspath(self._poses_path)}: {poses.shape[0]} poses for {len(self)} frames"
-            )
-        return poses
+        return read_frame_poses(self._poses_path, len(self))
 
     def frame_file(self, i: int) -> str | None:
         return f"{os.fspath(self.path)} frame {self._index(i)}"
