@@ -8,7 +8,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 extras="[video,coco]"
-if [[ "${1:-}" == "--dev" ]]; then extras="[video,coco,neural,viz,test]"; fi
+build_options=()
+if [[ "${1:-}" == "--dev" ]]; then
+  extras="[video,coco,neural,viz,test]"
+  # The C++ tests are built with the extension, in one fixed folder (build/release), so that
+  # scripts/test.sh runs them without compiling the engine a second time.
+  build_options=(-C build-dir=build/release -C cmake.define.MOTSLAM_BUILD_TESTS=ON)
+fi
 
 apt_packages=(
   g++ pkg-config python3-venv python3-dev
@@ -34,7 +40,8 @@ python=${PYTHON:-python3}
 # The build runs without isolation so that the cached build folder (build/) is reused.
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.12" ninja cmake
 # constraints.txt pins every package to the versions tested together on these machines.
-.venv/bin/python -m pip install -q --no-build-isolation -c constraints.txt ".${extras}"
+.venv/bin/python -m pip install -q --no-build-isolation -c constraints.txt \
+  "${build_options[@]}" ".${extras}"
 # TrackEval (HOTA in `motslam eval`) without its declared dependencies: its wheel asks for the
 # GUI build of OpenCV beside motslam's headless one, and its KITTI code needs only numpy and
 # scipy. So it is not in pyproject.toml's dependencies; constraints.txt pins it.

@@ -4,13 +4,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh --dev
 
-jobs=$(nproc)
-.venv/bin/cmake -S . -B build/cpp-tests -G Ninja -DCMAKE_BUILD_TYPE=Release \
-  -DMOTSLAM_BUILD_PYTHON=OFF -DMOTSLAM_BUILD_TESTS=ON
-.venv/bin/cmake --build build/cpp-tests -j "$jobs"
-.venv/bin/ctest --test-dir build/cpp-tests --output-on-failure -j "$jobs"
+# install.sh --dev built the GoogleTest binary beside the extension, in build/release.
+.venv/bin/ctest --test-dir build/release --output-on-failure -j "$(nproc)"
 
-.venv/bin/python -m pytest tests/python "$@"
+# One pytest worker per core (pytest-xdist); a file's tests stay on one worker, so its
+# module fixtures are made once.
+.venv/bin/python -m pytest tests/python -n "$(nproc)" --dist loadfile "$@"
 
 # Lint, format and types of the Python side.
 .venv/bin/ruff check python tests examples benchmarks
