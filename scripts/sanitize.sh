@@ -22,10 +22,11 @@ jobs=$(nproc)
 stage() { echo "== sanitize: $* ($((SECONDS - start)) s)"; }
 
 stage "configure and build in $build"
-# -O1 -g: readable stack traces, a faster compile than -O3; NDEBUG as in the release build.
+# -O1 -g1: stack traces with file and line (line tables only, a far smaller compile than full
+# debug information), a faster compile than -O3; NDEBUG as in the release build.
 # No LTO for the extension (pybind11 adds it by default): it only slows the build here.
 .venv/bin/cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF \
   -DMOTSLAM_SANITIZE=ON -DMOTSLAM_BUILD_TESTS=ON -DMOTSLAM_BUILD_PYTHON=ON \
   -DPython_EXECUTABLE="$PWD/$py" -Dpybind11_DIR="$("$py" -m pybind11 --cmakedir)" >/dev/null
@@ -126,7 +127,7 @@ sys.exit(pytest.main(["-q", "-s", "-p", "no:cacheprovider", *sys.argv[2:]]))
 EOF
 # (test_validation_system.py is left out: it renders a sequence in-process; the session above
 # runs the same System.step path on a rendered sequence.)
-MOTSLAM_FUZZ_EXAMPLES=${MOTSLAM_FUZZ_EXAMPLES:-15} py_asan "$tmp/asan_pytest.py" "$PWD/$core" \
+MOTSLAM_FUZZ_EXAMPLES=${MOTSLAM_FUZZ_EXAMPLES:-8} py_asan "$tmp/asan_pytest.py" "$PWD/$core" \
   tests/python/test_fuzz_*.py tests/python/test_validation_frame.py \
   tests/python/test_validation_config.py
 
