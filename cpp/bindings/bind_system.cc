@@ -8,9 +8,11 @@
 #include <opencv2/core.hpp>
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,7 @@ struct PyStepResult {
   int num_object_keypoints = 0;
   int num_static_object_keypoints = 0;
   int num_object_points = 0;
+  std::map<std::string, double> timings;
 };
 
 std::string dtype_of(const py::array& a) { return py::str(a.dtype()).cast<std::string>(); }
@@ -199,15 +202,23 @@ FrameInput frame_input(py::handle image, py::handle depth, double timestamp, py:
 PyStepResult step(System& sys, py::handle image, py::handle depth, double timestamp,
                   py::handle boxes, py::handle scores, py::handle labels, py::handle masks,
                   py::handle boxes3d) {
+  const auto t0 = std::chrono::steady_clock::now();
   std::vector<py::array> keep;
   const FrameInput in =
       frame_input(image, depth, timestamp, boxes, scores, labels, masks, boxes3d, keep);
+  const std::chrono::duration<double, std::milli> conversion =
+      std::chrono::steady_clock::now() - t0;
   StepResult r;
   {
     py::gil_scoped_release release;
     r = sys.step(in);  // checks the frame first; a rejected one leaves the system unchanged
   }
   PyStepResult out;
+  const StepTimings& ms = r.timings;
+  out.timings = {{"conversion", conversion.count()}, {"validation", ms.validation},
+                 {"extraction", ms.extraction},      {"mot", ms.mot},
+                 {"tracking", ms.tracking},          {"objects", ms.objects},
+                 {"mapping", ms.mapping},            {"total", ms.total}};
   out.frame_id = r.frame_id;
   out.T_wc = matrix4(r.T_wc);
   out.tracking_state = r.tracking_state;
@@ -442,6 +453,12 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
                     "Foreground points in the object map at the end of the step.")
       .def_readonly("num_tracked", &PyStepResult::num_tracked, "Inlier map points.")
       .def_readonly("is_keyframe", &PyStepResult::is_keyframe)
+      .def_readonly("timings", &PyStepResult::timings,
+                    "Milliseconds per stage of this step (wall clock): 'conversion' (the "
+                    "binding's numpy to engine copy), 'validation', 'extraction' (ORB), 'mot' "
+                    "(SORT and keypoint labels), 'tracking' (camera), 'objects', 'mapping' "
+                    "(local mapping and the local BA with the object BA, keyframes only) and "
+                    "'total' (the engine's step, conversion excluded).")
       .def("__repr__", [](const PyStepResult& r) {
         return "StepResult(frame_id=" + std::to_string(r.frame_id) + ", tracking_state='" +
                r.tracking_state + "', num_tracked=" + std::to_string(r.num_tracked) +

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <set>
@@ -22,6 +23,27 @@ const Config& checked(const Config& config) {
   config.check();
   return config;
 }
+
+// Milliseconds on the steady clock, for StepTimings: lap() since the previous lap, elapsed()
+// since construction.
+class StageClock {
+ public:
+  double lap() {
+    const auto now = Clock::now();
+    const double ms = milliseconds(now - last_);
+    last_ = now;
+    return ms;
+  }
+  double elapsed() const { return milliseconds(Clock::now() - start_); }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  static double milliseconds(Clock::duration d) {
+    return std::chrono::duration<double, std::milli>(d).count();
+  }
+  Clock::time_point start_ = Clock::now();
+  Clock::time_point last_ = start_;
+};
 
 }  // namespace
 
@@ -225,17 +247,24 @@ std::optional<double> System::last_timestamp() const {
 
 StepResult System::step(const FrameInput& input) {
   const std::lock_guard<std::mutex> lock(mutex_);
+  StepResult out;
+  StepTimings& ms = out.timings;
+  const StageClock start;
+  StageClock clock;
   validate(input);
+  ms.validation = clock.lap();
   const cv::Mat depth = config_.mode == Mode::kMono ? cv::Mat() : input.depth;
   Frame frame(next_frame_id_, input.timestamp, input.image, depth, extractor_, config_.camera,
               config_.min_depth, config_.max_depth);
   ++next_frame_id_;
   detections_.assign(1, input.detections);
+  ms.extraction = clock.lap();
 
-  StepResult out;
   std::vector<ObjectMeasurement> measurements;
   if (config_.mode == Mode::kMotslam) track_objects(input.detections, frame, out, measurements);
+  ms.mot = clock.lap();
   const TrackResult tr = tracker_->track(frame);
+  ms.tracking = clock.lap();
   // Objects are outputs (and inputs of the object BA): they follow the camera pose and never
   // touch the camera tracking.
   const bool objects_on = config_.mode == Mode::kMotslam && config_.object_states;
@@ -250,7 +279,9 @@ StepResult System::step(const FrameInput& input) {
       if (tr.new_keyframe) object_tracker_->process_keyframe(*tr.new_keyframe);
     }
   }
+  ms.objects = clock.lap();
   if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
+  ms.mapping = clock.lap();
   if (objects_on) {
     // A lost frame's pose is a prediction: the object centres of it would be too.
     if (static_objects_on() && tr.state != TrackingState::kInitializing &&
@@ -262,6 +293,7 @@ StepResult System::step(const FrameInput& input) {
     if (tr.state != TrackingState::kInitializing) object_tracker_->fuse_outputs(T_cw_final);
     fill_object_states(out, T_cw_final.inverse());
   }
+  ms.objects += clock.lap();
 
   out.frame_id = frame.id();
   out.state = tr.state;
@@ -288,6 +320,7 @@ StepResult System::step(const FrameInput& input) {
       records_[id].T_wc = tr.initial_keyframe->T_cw().inverse();
     }
   }
+  ms.total = clock.elapsed();
   return out;
 }
 

@@ -1291,6 +1291,11 @@ class StepResult:
         motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (increasing track_id); empty in other modes.
         """
     @property
+    def timings(self) -> dict[str, float]:
+        """
+        Milliseconds per stage of this step (wall clock): 'conversion' (the binding's numpy to engine copy), 'validation', 'extraction' (ORB), 'mot' (SORT and keypoint labels), 'tracking' (camera), 'objects', 'mapping' (local mapping and the local BA with the object BA, keyframes only) and 'total' (the engine's step, conversion excluded).
+        """
+    @property
     def tracking_state(self) -> str:
         """
         'initializing' (no map yet), 'ok' (tracked), 'lost' (failed; the pose is the constant-velocity prediction), 'relocalized' (tracked again after lost frames, or by relocalisation), 'new_map' (a new map started here, anchored at the predicted pose).

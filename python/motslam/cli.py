@@ -389,6 +389,11 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "(needs the rerun-sdk package; open with `rerun FILE.rrd`)",
     )
     p.add_argument("--no-eval", action="store_true", help="do not score against ground truth")
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="print milliseconds per stage of the step at the end and write timings.csv",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--quiet", action="store_true", help="no progress bar and no metric tables printed"
@@ -451,6 +456,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             evaluate=not args.no_eval,
             on_step=on_step,
             source_info=info,
+            profile=args.profile,
         )
     finally:
         if logger is not None:
@@ -465,6 +471,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {result.out_dir}")
     if logger is not None:
         print(f"wrote rerun recording {args.rerun}")
+    if args.profile:
+        print(f"step timings ({len(result.timings.rows)} frames; timings.csv):")
+        print(result.timings.table())
     if result.metrics is not None and not args.quiet:
         print(format_metrics(result.metrics))
     return 0

@@ -61,6 +61,7 @@ from motslam.frontends import (
     make_frontend,
 )
 from motslam.loaders import Loader, SequenceLoader, detect_layout, load_source
+from motslam.step_timings import StepTimingLog
 from motslam.system import Config, StepResult, System
 from motslam.tracks import TrackLog
 
@@ -90,6 +91,8 @@ class RunResult:
     repairs: RepairReport = field(default_factory=RepairReport)
     #: The frames skipped as a whole: ``{"frame", "file", "reason"}`` each.
     skipped: list[dict[str, Any]] = field(default_factory=list)
+    #: Milliseconds per stage of every stepped frame (``StepResult.timings``).
+    timings: StepTimingLog = field(default_factory=StepTimingLog)
 
 
 def frame_inputs(sequence: Sequence, frontend: str, seed: int = 0) -> Frontend:
@@ -228,6 +231,7 @@ def run_loader(
     evaluate: bool = True,
     on_step: StepCallback | None = None,
     source_info: dict[str, Any] | None = None,
+    profile: bool = False,
 ) -> RunResult:
     """Run the system over frames ``[start, end)`` and write the results.
 
@@ -246,6 +250,7 @@ def run_loader(
         on_step: called after each step with ``(frame index, input, result, system)`` (used
             for rerun logging).
         source_info: extra entries for ``run.json``.
+        profile: also write ``timings.csv`` (milliseconds per stage and frame).
 
     Where a step's result carries ``keypoints`` (K, 2) (and ``keypoint_object_ids`` (K,),
     0 = background, as ``motslam._core.label_keypoints``), they are saved in
@@ -279,6 +284,7 @@ def run_loader(
     repairs = RepairReport()
     repairs.add(frontend.load_report)
     skipped: list[dict[str, Any]] = []
+    timings = StepTimingLog()
     bar = make_progress(end - start, progress)
     for i in range(start, end):
         try:
@@ -294,6 +300,7 @@ def run_loader(
             bar.update(1)
             continue
         step_seconds.append(time.perf_counter() - t0)
+        timings.add(i, result)
         repairs.add(report)
         states.append(result.tracking_state)
         if on_step is not None:
@@ -330,6 +337,8 @@ def run_loader(
         tracks.write(out / "tracks.txt")
     if keypoints:
         np.savez_compressed(out / "keypoints.npz", **keypoints)  # type: ignore[arg-type]
+    if profile:
+        timings.write_csv(out / "timings.csv")
 
     gt_dir: Path | None = None
     if isinstance(source, SequenceLoader):
@@ -359,7 +368,9 @@ def run_loader(
         from motslam.eval import evaluate_results
 
         metrics = evaluate_results(out, gt_dir)
-    return RunResult(out, states, times, poses, metrics, step_seconds, gt_dir, repairs, skipped)
+    return RunResult(
+        out, states, times, poses, metrics, step_seconds, gt_dir, repairs, skipped, timings
+    )
 
 
 def frontend_label(frontend: Frontend) -> str:

@@ -112,6 +112,18 @@ enum class SystemPart {
   kRecords,
 };
 
+/// Wall-clock milliseconds of one step's stages (steady clock). They sum to about `total`; the
+/// rest is bookkeeping (trajectory records, the reported object states).
+struct StepTimings {
+  double validation = 0.0;  ///< check_frame_input and the timestamp rule
+  double extraction = 0.0;  ///< the Frame: ORB pyramid, keypoints, descriptors, depth lookup
+  double mot = 0.0;         ///< kMotslam: the score filter, SORT and the keypoint labels
+  double tracking = 0.0;    ///< the camera: initialisation or tracking, keyframe decision
+  double objects = 0.0;     ///< kMotslam: object poses and points, output fusion, static objects
+  double mapping = 0.0;     ///< keyframes only: local mapping inline (local BA with the object BA)
+  double total = 0.0;       ///< the whole step, from the lock to the result
+};
+
 struct StepResult {
   long frame_id = -1;
   SE3 T_wc;                 ///< camera -> world at the end of the step
@@ -128,6 +140,7 @@ struct StepResult {
   int num_static_object_keypoints = 0;
   /// Foreground points in the object map at the end of the step.
   int num_object_points = 0;
+  StepTimings timings;
 };
 
 class System {

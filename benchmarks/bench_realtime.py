@@ -1,0 +1,137 @@
+"""``System.step`` against OpenCV's ORB on the same frames: the real-time engine's figures.
+
+Usage:
+    .venv/bin/python benchmarks/bench_realtime.py [--urban-frames 120] [--seed 0]
+        [--replay DIR | --kitti-root ../shared/data/kitti_tracking_train --kitti-seq 0005]
+        [--replay-frames 150] [--mode motslam] [--cv-threads 1]
+
+Inputs, at the size they are rendered (KITTI's 1242x375 by default): the synthetic ``urban``
+scenario with the oracle front-end, and a replay of a real KITTI tracking sequence with the
+``precomputed`` front-end (its RRC and PointRCNN detections; made from ``--kitti-root`` when
+``--replay`` is not given). Every frame is loaded before the clock starts. For each frame,
+OpenCV's ``ORB_create(nfeatures=2000).detectAndCompute`` on its grey image is timed just
+before the step, so both see the same machine load; the machine is shared and noisy, so the
+figures are ratios to the median OpenCV ORB time of the same run.
+
+Prints, per input: the step's median, p95 and mean as multiples of the ORB median; the same
+for frames that made no keyframe; mapping per keyframe (``StepResult.timings['mapping']``:
+local mapping with the local BA and the object BA); and the median milliseconds of each stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from motslam import _core
+from motslam.data import Sequence
+from motslam.frame import FrameInput
+from motslam.frontends import OracleFrontend, PrecomputedFrontend
+from motslam.sim import generate
+from motslam.step_timings import STAGES, StepTimingLog
+from motslam.system import System
+
+
+def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str) -> None:
+    """Step every input after timing OpenCV's ORB on its image; print the ratios."""
+    orb = cv2.ORB_create(nfeatures=2000)
+    system = System(_core.Config(camera=seq.camera, mode=mode))
+    log = StepTimingLog()
+    orb_ms: list[float] = []
+    step_ms: list[float] = []
+    for i, frame in enumerate(inputs):
+        grey = cv2.cvtColor(np.ascontiguousarray(frame.image), cv2.COLOR_RGB2GRAY)
+        t0 = time.perf_counter()
+        orb.detectAndCompute(grey, None)
+        orb_ms.append(1e3 * (time.perf_counter() - t0))
+        t0 = time.perf_counter()
+        result = system.step(frame)
+        step_ms.append(1e3 * (time.perf_counter() - t0))
+        log.add(i, result)
+    floor = float(np.median(orb_ms))
+    steps = np.asarray(step_ms)
+    keyframe = np.asarray([r["keyframe"] for r in log.rows])
+    mapping = log.column("mapping", keyframes=True)
+    w, h = seq.image_size
+    print(f"\n## {name}: {len(inputs)} frames at {w}x{h}, {mode} mode, {keyframe.sum()} keyframes")
+    print(f"OpenCV ORB (2000 features) median {floor:.2f} ms, p95 {np.percentile(orb_ms, 95):.2f}")
+    print("| figure | ms | x OpenCV ORB median |")
+    print("|---|---|---|")
+    rows = [
+        ("step median", float(np.median(steps))),
+        ("step p95", float(np.percentile(steps, 95))),
+        ("step mean", float(np.mean(steps))),
+    ]
+    if (~keyframe).any():
+        rows.append(("step median, no keyframe", float(np.median(steps[~keyframe]))))
+    if mapping.size:
+        rows.append(("mapping per keyframe, median", float(np.median(mapping))))
+        rows.append(("mapping per keyframe, p95", float(np.percentile(mapping, 95))))
+    for label, value in rows:
+        print(f"| {label} | {value:.2f} | {value / floor:.2f} |")
+    print("stage medians (ms): " + ", ".join(f"{s} {np.median(log.column(s)):.2f}" for s in STAGES))
+
+
+def main() -> None:
+    """Entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--urban-frames", type=int, default=120, help="0 skips urban")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--width", type=int, default=1242)
+    parser.add_argument("--height", type=int, default=375)
+    parser.add_argument("--replay", type=Path, default=None, help="an existing replay folder")
+    parser.add_argument("--kitti-root", type=Path, default=None)
+    parser.add_argument("--kitti-seq", default="0005")
+    parser.add_argument("--replay-frames", type=int, default=150)
+    parser.add_argument("--mode", default="motslam", choices=["motslam", "rgbd", "mono"])
+    parser.add_argument(
+        "--cv-threads", type=int, default=1, help="OpenCV's threads (1: as the engine's ORB)"
+    )
+    args = parser.parse_args()
+    cv2.setNumThreads(args.cv_threads)
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.1f}; OpenCV {cv2.__version__}, "
+        f"{cv2.getNumThreads()} thread(s)"
+    )
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.urban_frames > 0:
+            root = generate(
+                "urban",
+                Path(tmp) / "urban",
+                frames=args.urban_frames,
+                seed=args.seed,
+                width=args.width,
+                height=args.height,
+            )
+            seq = Sequence(root)
+            frontend = OracleFrontend(seq, seed=args.seed)
+            inputs = [frontend[i] for i in range(len(seq))]
+            measure(f"urban seed {args.seed}, oracle", seq, inputs, args.mode)
+        replay = args.replay
+        if replay is None and args.kitti_root is not None:
+            replay = generate(
+                "replay",
+                Path(tmp) / "replay",
+                frames=args.replay_frames,
+                kitti_root=args.kitti_root,
+                kitti_seq=args.kitti_seq,
+            )
+        if replay is not None:
+            seq = Sequence(replay)
+            frontend = PrecomputedFrontend(seq)
+            n = min(args.replay_frames, len(seq))
+            inputs = [frontend[i] for i in range(n)]
+            measure(f"replay {Path(replay).name}, precomputed", seq, inputs, args.mode)
+
+
+if __name__ == "__main__":
+    main()
