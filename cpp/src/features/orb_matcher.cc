@@ -27,7 +27,16 @@ void require_descriptors(const cv::Mat& d, const char* name) {
 
 }  // namespace
 
-int hamming_distance(const std::uint8_t* a, const std::uint8_t* b) {
+// Without -mpopcnt, x86-64 compilers turn __builtin_popcountll into a call to libgcc's software
+// count, which took a tenth of a replay run's samples in perf. A popcnt clone, picked when the
+// library loads, uses the instruction wherever the CPU has it; the portable build stays as is.
+#if defined(__x86_64__) && defined(__GNUC__) && defined(__linux__) && !defined(__POPCNT__)
+#define MOTSLAM_POPCNT_CLONES __attribute__((target_clones("popcnt", "default")))
+#else
+#define MOTSLAM_POPCNT_CLONES
+#endif
+
+MOTSLAM_POPCNT_CLONES int hamming_distance(const std::uint8_t* a, const std::uint8_t* b) {
   int bits = 0;
   for (int k = 0; k < kOrbDescriptorBytes; k += 8) {
     std::uint64_t x, y;
