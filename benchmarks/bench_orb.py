@@ -8,7 +8,8 @@ Sources: ``kitti`` the grey KITTI odometry snippet in the shared data (1226x370)
 ``image_02/`` frames of a motslam sequence folder given by ``--seq`` (e.g. made by
 ``motslam synth --scenario static --frames 30 --out /tmp/orb_seq``; 1242x375), ``noise`` a
 procedural textured 1242x375 image per frame. ``auto`` takes kitti when present, else noise.
-Prints the median, 95th percentile and mean time per frame and the keypoint counts.
+Prints the median, 95th percentile and mean time per frame, the keypoint counts, and the time
+of matching two frames' descriptors by brute force (``match_descriptors``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import argparse
 import os
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +105,16 @@ def main() -> None:
         f"  keypoints per frame: median {int(np.median(counts))}, min {min(counts)}, "
         f"max {max(counts)}"
     )
+    # Brute-force matching of two frames' descriptors: every Hamming distance, each direction.
+    a, b = orb.extract(frames[0]).descriptors, orb.extract(frames[-1]).descriptors
+    best = min(_timed(lambda: _core.match_descriptors(a, b)) for _ in range(5))
+    print(f"  match_descriptors {len(a)} x {len(b)}: {1e3 * best:.1f} ms (best of 5)")
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":
