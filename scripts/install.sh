@@ -3,12 +3,13 @@
 # Debian's packages, a virtual environment in .venv, and the package itself.
 #   scripts/install.sh          the package, its runtime dependencies, video input (PyAV) and
 #                               COCO masks (pycocotools)
-#   scripts/install.sh --dev    also the test tools and the neural-network stack (torch)
+#   scripts/install.sh --dev    also the test tools, the neural-network stack (torch) and Ray
+#                               (the benchmark suite, `motslam suite`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 extras="[video,coco]"
-if [[ "${1:-}" == "--dev" ]]; then extras="[video,coco,neural,viz,test]"; fi
+if [[ "${1:-}" == "--dev" ]]; then extras="[video,coco,neural,viz,suite,test]"; fi
 
 apt_packages=(
   g++ pkg-config python3-venv python3-dev
