@@ -1,5 +1,5 @@
-"""The ``motslam`` command line: ``demo``, ``run``, ``synth``, ``eval``, ``eval-tracks`` and
-``plot``.
+"""The ``motslam`` command line: ``demo``, ``run``, ``synth``, ``eval``, ``eval-tracks``,
+``plot`` and ``suite``.
 
 Each sub-command is a thin shell over a library function, so everything the command line does
 can also be done from Python.
@@ -470,6 +470,81 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_suite(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = sub.add_parser(
+        "suite",
+        help="the paper's three tables over a matrix of sequences, modes and front-ends, on Ray",
+        description="Render, run and score every sequence x seed x mode x front-end of SPEC "
+        "(a YAML file; default: the built-in spec, `--print-spec` shows it) as Ray tasks, "
+        "cached in OUT/cache by a key of their inputs, settings and the package version (a "
+        "re-run does what changed; an interrupted suite resumes), and write OUT/report.md, "
+        "OUT/report.html and OUT/figures/: Table I (camera APE per sequence: rgbd, mono, "
+        "motslam, the paper's beside), Table II (AP_bv / AP_3D of the system and its raw "
+        "detections), Table III (MOTA / MOTP 2D and 3D, HOTA). Needs Ray (pip install "
+        "motslam[suite]).",
+    )
+    p.add_argument("spec", nargs="?", type=Path, default=None, help="suite spec (YAML)")
+    p.add_argument("--out", type=Path, default=None, help="suite folder (cache and report)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="tasks at once (default: the cluster's CPUs; a local Ray gets this many CPUs)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="join a Ray cluster: 'auto' (a `ray start` on this machine) or ray://HOST:10001",
+    )
+    p.add_argument(
+        "--serial", action="store_true", help="run the tasks in this process, without Ray"
+    )
+    p.add_argument("--kitti-root", type=Path, default=None, help="replaces the spec's kitti_root")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--print-spec", action="store_true", help="print the built-in spec and exit")
+    p.set_defaults(func=_cmd_suite)
+
+
+def _cmd_suite(args: argparse.Namespace) -> int:
+    from motslam.suite.spec import DEFAULT_SPEC, load_spec
+
+    if args.print_spec:
+        print(DEFAULT_SPEC, end="")
+        return 0
+    if args.out is None:
+        raise ValueError("out: motslam suite needs --out DIR")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"workers: expected a positive number, got {args.workers}")
+    if args.serial and args.address is not None:
+        raise ValueError("address: --serial runs without Ray; give one of --serial, --address")
+    spec = load_spec(args.spec, args.kitti_root)
+    if not args.serial:
+        try:
+            import ray  # noqa: F401
+        except ImportError as exc:
+            raise ImportError("motslam suite needs Ray: pip install motslam[suite]") from exc
+    from motslam.suite.runner import run_suite
+
+    command = " ".join(["motslam", *sys.argv[1:]]) if sys.argv[1:2] == ["suite"] else None
+    result = run_suite(
+        spec,
+        args.out,
+        workers=args.workers,
+        address=args.address,
+        serial=args.serial,
+        progress=not args.no_progress,
+        command=command or f"motslam suite {args.spec or ''} --out {args.out}".replace("  ", " "),
+    )
+    counts = ", ".join(
+        f"{result.count(s)} {s}" for s in ("done", "cached", "failed", "skipped") if result.count(s)
+    )
+    print(f"{len(result.plan.tasks)} tasks: {counts}; {result.wall_s:.1f} s ({result.where})")
+    for key, error in result.failures.items():
+        print(f"  {result.plan.by_key()[key].label}: {error}", file=sys.stderr)
+    print(f"wrote {result.out / 'report.md'} and {result.out / 'report.html'}")
+    return 1 if result.count("failed") or result.count("skipped") else 0
+
+
 def _file_sets(path: Path, key: str) -> bool:
     """Whether a settings file sets ``key`` at its top level."""
     import yaml
@@ -491,6 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_eval(sub)
     _add_eval_tracks(sub)
     _add_plot(sub)
+    _add_suite(sub)
     return parser
 
 
