@@ -486,6 +486,9 @@ def _add_suite(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("spec", nargs="?", type=Path, default=None, help="suite spec (YAML)")
     p.add_argument("--out", type=Path, default=None, help="suite folder (cache and report)")
     p.add_argument(
+        "--report", type=Path, default=None, help="write the report here instead of OUT"
+    )
+    p.add_argument(
         "--workers",
         type=int,
         default=None,
@@ -533,6 +536,7 @@ def _cmd_suite(args: argparse.Namespace) -> int:
         address=args.address,
         serial=args.serial,
         progress=not args.no_progress,
+        report_dir=args.report,
         command=command or f"motslam suite {args.spec or ''} --out {args.out}".replace("  ", " "),
     )
     counts = ", ".join(
@@ -541,7 +545,8 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     print(f"{len(result.plan.tasks)} tasks: {counts}; {result.wall_s:.1f} s ({result.where})")
     for key, error in result.failures.items():
         print(f"  {result.plan.by_key()[key].label}: {error}", file=sys.stderr)
-    print(f"wrote {result.out / 'report.md'} and {result.out / 'report.html'}")
+    where = args.report or result.out
+    print(f"wrote {where / 'report.md'} and {where / 'report.html'}")
     return 1 if result.count("failed") or result.count("skipped") else 0
 
 

@@ -300,8 +300,10 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in text)
 
 
-def report_blocks(spec: Spec, result: SuiteResult, command: str, revision: str) -> list[Block]:
-    """Every block of the report."""
+def report_blocks(
+    spec: Spec, result: SuiteResult, command: str, revision: str, folder: Path
+) -> list[Block]:
+    """Every block of the report (figures written into ``folder/figures``)."""
     data = ReportData(spec, result)
     stamp = f"{command}  |  git {revision}  |  motslam {motslam.__version__}"
     when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -342,7 +344,7 @@ def report_blocks(spec: Spec, result: SuiteResult, command: str, revision: str) 
             table3(data, cls),
         ]
     blocks.append(("h2", "Figures"))
-    blocks += figures(data, result.out / "figures", stamp)
+    blocks += figures(data, folder / "figures", stamp)
     bad = [(k, v) for k, v in result.failures.items()]
     if bad:
         by_key = result.plan.by_key()
@@ -411,12 +413,19 @@ def to_html(blocks: list[Block], title: str) -> str:
     )
 
 
-def write_report(spec: Spec, result: SuiteResult, command: str | None = None) -> Path:
-    """Write ``report.md``, ``report.html`` and ``figures/`` into the suite's folder; the
-    markdown file."""
+def write_report(
+    spec: Spec,
+    result: SuiteResult,
+    command: str | None = None,
+    folder: str | Path | None = None,
+) -> Path:
+    """Write ``report.md``, ``report.html`` and ``figures/`` into ``folder`` (default: the
+    suite's folder); the markdown file."""
     cmd = command or "motslam.suite.run_suite(...)"
-    blocks = report_blocks(spec, result, cmd, git_revision())
-    md = result.out / "report.md"
-    md.write_text(to_markdown(blocks, result.out))
-    (result.out / "report.html").write_text(to_html(blocks, f"motslam suite {spec.name}"))
+    where = Path(folder) if folder is not None else result.out
+    where.mkdir(parents=True, exist_ok=True)
+    blocks = report_blocks(spec, result, cmd, git_revision(), where)
+    md = where / "report.md"
+    md.write_text(to_markdown(blocks, where))
+    (where / "report.html").write_text(to_html(blocks, f"motslam suite {spec.name}"))
     return md

@@ -112,6 +112,7 @@ def run_suite(
     serial: bool = False,
     progress: bool = True,
     report: bool = True,
+    report_dir: str | os.PathLike[str] | None = None,
     command: str | None = None,
     on_task_done: TaskCallback | None = None,
 ) -> SuiteResult:
@@ -125,6 +126,7 @@ def run_suite(
         serial: run in this process without Ray.
         progress: the progress bar (on a terminal).
         report: write the report at the end.
+        report_dir: where the report goes (default ``out``).
         command: the command line recorded in the report.
         on_task_done: called after each task ends (tests interrupt through it).
     """
@@ -155,7 +157,7 @@ def run_suite(
     if report:
         from motslam.suite.report import write_report
 
-        write_report(spec, result, command=command)
+        write_report(spec, result, command=command, folder=report_dir)
     return result
 
 
