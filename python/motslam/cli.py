@@ -485,9 +485,7 @@ def _add_suite(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     p.add_argument("spec", nargs="?", type=Path, default=None, help="suite spec (YAML)")
     p.add_argument("--out", type=Path, default=None, help="suite folder (cache and report)")
-    p.add_argument(
-        "--report", type=Path, default=None, help="write the report here instead of OUT"
-    )
+    p.add_argument("--report", type=Path, default=None, help="write the report here instead of OUT")
     p.add_argument(
         "--workers",
         type=int,

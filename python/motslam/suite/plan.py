@@ -210,7 +210,9 @@ def build_plan(spec: Spec) -> Plan:
                 if fe == "neural":
                     params["networks"] = nets
                 run = plan.add(
-                    Task("run", task_key("run", params, deps), f"run {tag} {mode}/{fe}", params, deps)
+                    Task(
+                        "run", task_key("run", params, deps), f"run {tag} {mode}/{fe}", params, deps
+                    )
                 )
                 sp = {
                     "sequence": seq.name,

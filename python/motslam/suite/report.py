@@ -272,7 +272,8 @@ def figures(data: ReportData, folder: Path, stamp: str) -> list[Block]:
             series.update(
                 {
                     "raw AP_3D moderate": [
-                        data.per_seed(s, fe, cls, "raw", "ap_3d", "moderate") for s, fe in obj_groups
+                        data.per_seed(s, fe, cls, "raw", "ap_3d", "moderate")
+                        for s, fe in obj_groups
                     ]
                 }
             )
@@ -312,35 +313,50 @@ def report_blocks(
     )
     blocks: list[Block] = [
         ("h1", f"motslam benchmark suite: {spec.name}"),
-        ("p", f"Made by `{command}` at git `{revision}`, motslam {motslam.__version__}, {when}; "
-              f"{len(result.plan.tasks)} tasks ({counts}) in {result.wall_s:.0f} s "
-              f"({result.where})."),  # fmt: skip
-        ("p", "Synthetic scenarios and replays are rendered (docs/design.md section 6); "
-              "`oracle` inputs are the ground truth degraded to the networks' error levels, "
-              "`precomputed` the replayed sequence's real RRC 2D and PointRCNN 3D detections "
-              "with the oracle's depth. `mono` runs on the images alone."),  # fmt: skip
+        (
+            "p",
+            f"Made by `{command}` at git `{revision}`, motslam {motslam.__version__}, {when}; "
+            f"{len(result.plan.tasks)} tasks ({counts}) in {result.wall_s:.0f} s "
+            f"({result.where}).",
+        ),  # fmt: skip
+        (
+            "p",
+            "Synthetic scenarios and replays are rendered (docs/design.md section 6); "
+            "`oracle` inputs are the ground truth degraded to the networks' error levels, "
+            "`precomputed` the replayed sequence's real RRC 2D and PointRCNN 3D detections "
+            "with the oracle's depth. `mono` runs on the images alone.",
+        ),  # fmt: skip
         ("h2", "Table I: camera APE per sequence"),
-        ("p", "APE: translation RMSE (m) after a Sim(3) alignment (evo), mean ± sample standard "
-              "deviation over the seeds. The paper's columns are its KITTI raw drive of the "
-              "same recording (matched by frame count and calibration date, docs/design.md "
-              "section 9), run whole with the real networks; a replay renders the recording's "
-              "motion and may be shorter."),  # fmt: skip
+        (
+            "p",
+            "APE: translation RMSE (m) after a Sim(3) alignment (evo), mean ± sample standard "
+            "deviation over the seeds. The paper's columns are its KITTI raw drive of the "
+            "same recording (matched by frame count and calibration date, docs/design.md "
+            "section 9), run whole with the real networks; a replay renders the recording's "
+            "motion and may be shorter.",
+        ),  # fmt: skip
         table1(data),
     ]
     for cls in spec.classes:
         blocks += [
             ("h2", f"Table II: 3D detection AP, {cls}"),
-            ("p", "KITTI AP|R40 (%) at IoU 0.25, Easy / Moderate / Hard (the devkit's rules and "
-                  "sampling), of the system's boxes (`tracks.txt`) and of its raw input "
-                  "detections scoring >= 0.9, the rows of all seeds (and, in `all`, of all "
-                  "sequences) pooled as KITTI scores a set. The devkit's sampling "
-                  "under-reports below 40 ground-truth boxes."),  # fmt: skip
+            (
+                "p",
+                "KITTI AP|R40 (%) at IoU 0.25, Easy / Moderate / Hard (the devkit's rules and "
+                "sampling), of the system's boxes (`tracks.txt`) and of its raw input "
+                "detections scoring >= 0.9, the rows of all seeds (and, in `all`, of all "
+                "sequences) pooled as KITTI scores a set. The devkit's sampling "
+                "under-reports below 40 ground-truth boxes.",
+            ),  # fmt: skip
             table2(data, cls),
             ("h2", f"Table III: tracking, {cls}"),
-            ("p", "CLEAR MOT (motmetrics, KITTI rules) in 2D (IoU 0.5) and 3D (IoU 0.25), MOTP "
-                  "the mean IoU of matches, and TrackEval's HOTA (the metric KITTI's tracking "
-                  "benchmark ranks by, 2D boxes), pooled over the seeds and sequences as in "
-                  "Table II."),  # fmt: skip
+            (
+                "p",
+                "CLEAR MOT (motmetrics, KITTI rules) in 2D (IoU 0.5) and 3D (IoU 0.25), MOTP "
+                "the mean IoU of matches, and TrackEval's HOTA (the metric KITTI's tracking "
+                "benchmark ranks by, 2D boxes), pooled over the seeds and sequences as in "
+                "Table II.",
+            ),  # fmt: skip
             table3(data, cls),
         ]
     blocks.append(("h2", "Figures"))

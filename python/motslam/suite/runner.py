@@ -250,9 +250,7 @@ def _on_ray(
         cpus = int(ray.cluster_resources().get("CPU", 1))
         limit = max(1, workers or cpus)
         pending = [t for t in plan.tasks if t.key not in result.status]
-        if spec.networks is not None and any(
-            t.params.get("frontend") == "neural" for t in pending
-        ):
+        if spec.networks is not None and any(t.params.get("frontend") == "neural" for t in pending):
             from motslam.suite.actors import start_actors
 
             actors = start_actors(spec.networks)

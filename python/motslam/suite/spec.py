@@ -224,7 +224,9 @@ def _networks(d: Any, base: Path) -> NetworkSpec:
     if not isinstance(options, dict) or any(
         k not in NETWORK_NAMES or not isinstance(v, dict) for k, v in options.items()
     ):
-        raise ValueError(f"networks.options: expected {{network: {{option: value}}}}, got {options!r}")
+        raise ValueError(
+            f"networks.options: expected {{network: {{option: value}}}}, got {options!r}"
+        )
     return NetworkSpec(
         nets,
         None if weights is None else _path(weights, "networks.weights", base),
