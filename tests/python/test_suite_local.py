@@ -80,8 +80,9 @@ def test_two_workers_give_the_serial_runs_metrics(tiny: SuiteResult, tmp_path: P
         # byte-reproducible, tests/python/test_sim_generate.py)
         seq = cache.root / tiny.summaries[run.deps[0]]["seq"]
         out = tmp_path / f"{run.key}"
+        config = config_from_dict(TINY["config"])
         run_sequence(seq, out, frontend="oracle", mode=p["mode"], seed=p["seed"],
-                     progress=False, evaluate=False, config=config_from_dict(TINY["config"]))  # fmt: skip
+                     progress=False, evaluate=False, config=config)  # fmt: skip
         direct = _json(evaluate_results(out, seq, classes=["Car"], write=False), tmp_path / "m")
         score = cache.path(score_of[run.key].key) / "metrics.json"
         suite = json.loads(score.read_text())
@@ -165,7 +166,8 @@ def test_the_report_tables_hold_the_eval_figures(tiny: SuiteResult) -> None:
         spread([1.0, 2.0, 4.0], 3) == f"{np.mean([1, 2, 4]):.3f} ± {np.std([1, 2, 4], ddof=1):.3f}"
     )
     # Tables II and III: the rows of every seed and sequence pooled, as KITTI scores a set
-    for group, seqs in (("urban", ["urban"]), ("parked", ["parked"]), ("all", ["urban", "parked"])):
+    groups = (("urban", ["urban"]), ("parked", ["parked"]), ("all", ["urban", "parked"]))
+    for group, seqs in groups:
         pairs = [(o, g) for s in seqs for o, g in runs[(s, "motslam")]]
         gts = [read_tracking_labels(g / "label_02.txt") for _, g in pairs]
         hyps = [read_tracking_labels(o / "tracks.txt") for o, _ in pairs]
@@ -179,9 +181,11 @@ def test_the_report_tables_hold_the_eval_figures(tiny: SuiteResult) -> None:
             assert row[4:] == [fmt(v, 2) for v in want]
         names = [f"s{i}" for i in range(len(pairs))]
         row = next(r for r in _table(md, "Table III") if r[0] == group)
-        m2 = clear_mot_sequences(dict(zip(names, zip(gts, hyps))), "2d", 0.5, "Car")["overall"]
-        m3 = clear_mot_sequences(dict(zip(names, zip(gts, h3))), "3d", 0.25, "Car")["overall"]
-        hota = hota_kitti(dict(zip(names, zip(gts, hyps))), "Car")["overall"]["hota"]
+        seqs2 = dict(zip(names, zip(gts, hyps, strict=True), strict=True))
+        seqs3 = dict(zip(names, zip(gts, h3, strict=True), strict=True))
+        m2 = clear_mot_sequences(seqs2, "2d", 0.5, "Car")["overall"]
+        m3 = clear_mot_sequences(seqs3, "3d", 0.25, "Car")["overall"]
+        hota = hota_kitti(seqs2, "Car")["overall"]["hota"]
         assert row[3:7] == [fmt(m2["mota"], 4), fmt(m2["motp_iou"], 4), fmt(m3["mota"], 4),
                             fmt(m3["motp_iou"], 4)]  # fmt: skip
         assert row[8] == fmt(100 * hota, 2)

@@ -56,8 +56,8 @@ def bar_chart(
         ax.bar(pos, np.nan_to_num(means), width * 0.9, yerr=sds, capsize=2, label=name,
                color=colour, alpha=0.85)  # fmt: skip
         for p, values in zip(pos, per_group, strict=True):
-            v = [f for f in values if f is not None and np.isfinite(f)]
-            ax.plot([p] * len(v), v, "k.", markersize=3)
+            dots = [f for f in values if f is not None and np.isfinite(f)]
+            ax.plot([p] * len(dots), dots, "k.", markersize=3)
     ax.set_xticks(x)
     ax.set_xticklabels(groups, rotation=20, ha="right", fontsize=8)
     ax.set_ylabel(ylabel)

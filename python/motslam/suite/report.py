@@ -18,6 +18,7 @@ from __future__ import annotations
 import base64
 import datetime
 import html
+import os
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
@@ -256,29 +257,23 @@ def figures(data: ReportData, folder: Path, stamp: str) -> list[Block]:
     blocks.append(("figure", f, "Camera APE (Sim(3)) per sequence: bar = mean over the seeds, "
                    "whisker = standard deviation, dots = seeds."))  # fmt: skip
     series = {m: [data.camera(s, fe, m, "ape_se3_pct") for s, fe in groups] for m in MODES_ORDER}
-    f = bar_chart(folder / "ape_se3.png", labels, series, "APE RMSE (% of path), SE(3)",
-                  "Camera APE, SE(3)-aligned (the metric map's scale error counts)", stamp)  # fmt: skip
+    title = "Camera APE, SE(3)-aligned (the metric map's scale error counts)"
+    f = bar_chart(folder / "ape_se3.png", labels, series, "APE RMSE (% of path), SE(3)", title,
+                  stamp)  # fmt: skip
     blocks.append(("figure", f, "Camera APE (SE(3), % of the path) per sequence; spread as above."))
     obj_groups = [(s, fe) for s, fe, _ in _group_rows(data) if s != "all"]
     if obj_groups:
         labels = [f"{s} [{fe}]" for s, fe in obj_groups]
         for cls in data.spec.classes:
             series = {
-                f"system AP_3D {lv}": [
-                    data.per_seed(s, fe, cls, "system", "ap_3d", lv) for s, fe in obj_groups
+                f"{part} AP_3D moderate": [
+                    data.per_seed(s, fe, cls, part, "ap_3d", "moderate") for s, fe in obj_groups
                 ]
-                for lv in ("moderate",)
+                for part in ("system", "raw")
             }
-            series.update(
-                {
-                    "raw AP_3D moderate": [
-                        data.per_seed(s, fe, cls, "raw", "ap_3d", "moderate")
-                        for s, fe in obj_groups
-                    ]
-                }
-            )
+            title = f"{cls}: AP_3D Moderate per seed, system vs raw detections"
             f = bar_chart(folder / f"ap_{cls.lower()}.png", labels, series, "AP_3D Moderate (%)",
-                          f"{cls}: AP_3D Moderate per seed, system vs raw detections", stamp)  # fmt: skip
+                          title, stamp)  # fmt: skip
             blocks.append(("figure", f, f"{cls} AP_3D (IoU 0.25, Moderate) of each seed's run "
                            "(Table II pools the seeds instead): bar = mean, whisker = sd, "
                            "dots = seeds."))  # fmt: skip
@@ -433,7 +428,7 @@ def write_report(
     spec: Spec,
     result: SuiteResult,
     command: str | None = None,
-    folder: str | Path | None = None,
+    folder: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Write ``report.md``, ``report.html`` and ``figures/`` into ``folder`` (default: the
     suite's folder); the markdown file."""

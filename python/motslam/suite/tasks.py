@@ -118,7 +118,11 @@ def _frontend(cache: Cache, task: Task, actors: Any) -> tuple[Any, dict[str, Any
         from motslam.suite.actors import remote_networks
 
         loader = load_source(source, seq=kitti_seq, intrinsics=intrinsics)
-        return NeuralFrontend(loader, **remote_networks(actors)), info
+        nets = remote_networks(actors)
+        frontend = NeuralFrontend(
+            loader, maskrcnn=nets.get("maskrcnn"), dd3d=nets.get("dd3d"), bts=nets.get("bts")
+        )
+        return frontend, info
     return open_source(source, fe, p["seed"], kitti_seq, intrinsics, **options), info
 
 
