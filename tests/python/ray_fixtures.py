@@ -125,6 +125,7 @@ def local_ray(num_cpus: int) -> set[int]:
     from motslam.suite.tasks import THREAD_ENV
 
     ray.init(
+        address="local",
         num_cpus=num_cpus,
         include_dashboard=False,
         log_to_driver=False,

@@ -66,7 +66,9 @@ def connect(address: str | None, workers: int | None) -> bool:
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no reports leave the machine
     runtime_env = {"env_vars": dict(THREAD_ENV)}
     if address is None:
+        # "local": a new Ray of its own, never another session's found on this machine
         ray.init(
+            address="local",
             num_cpus=workers or os.cpu_count() or 1,
             include_dashboard=False,
             log_to_driver=False,
