@@ -57,9 +57,11 @@ def loopback_env() -> Iterator[None]:
 
 
 def assert_loopback() -> None:
-    """Every node of the connected cluster is on 127.0.0.1."""
+    """The cluster's GCS and every node of it are on 127.0.0.1."""
     import ray
 
+    gcs = ray.get_runtime_context().gcs_address
+    assert gcs.rsplit(":", 1)[0] == LOOPBACK, gcs
     nodes = ray.nodes()
     assert nodes
     assert all(n["NodeManagerAddress"] == LOOPBACK for n in nodes), [

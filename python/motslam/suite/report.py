@@ -136,7 +136,7 @@ class ReportData:
 def table1(data: ReportData) -> Block:
     """Table I (module docstring)."""
     header = ["sequence", "front-end", "frames", "seeds"] + [f"{m} APE (m)" for m in MODES_ORDER]
-    header += ["paper drive", "paper ORB3 RGB-D", "paper MOTSLAM"]
+    header += ["mono poses", "paper drive", "paper ORB3 RGB-D", "paper MOTSLAM"]
     rows = []
     for seq in data.sequences():
         kind, kitti = data.kind(seq)
@@ -151,8 +151,10 @@ def table1(data: ReportData) -> Block:
             seeds = len(data.runs.get((seq, "none", "mono"), [])) or len(
                 data.runs.get((seq, fe, "motslam"), [])
             )
+            # a monocular run is scored on the poses it has (after its initialisation)
+            mono = spread(data.camera(seq, fe, "mono", "num_matched"), 0)
             rows.append(
-                [seq, fe, "-" if n is None else str(n), str(seeds), *cells]
+                [seq, fe, "-" if n is None else str(n), str(seeds), *cells, mono]
                 + [drive or "-", fmt(ref[0], 4) if ref else "-", fmt(ref[1], 4) if ref else "-"]
             )
     return ("table", header, rows)
@@ -303,6 +305,11 @@ def report_blocks(
     data = ReportData(spec, result)
     stamp = f"{command}  |  git {revision}  |  motslam {motslam.__version__}"
     when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    seconds: dict[str, float] = {}
+    for t in result.plan.tasks:
+        took = result.summaries.get(t.key, {}).get("seconds")
+        seconds[t.kind] = seconds.get(t.kind, 0.0) + (took or 0.0)
+    task_time = ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items())
     counts = ", ".join(
         f"{result.count(s)} {s}" for s in ("done", "cached", "failed", "skipped") if result.count(s)
     )
@@ -312,7 +319,8 @@ def report_blocks(
             "p",
             f"Made by `{command}` at git `{revision}`, motslam {motslam.__version__}, {when}; "
             f"{len(result.plan.tasks)} tasks ({counts}) in {result.wall_s:.0f} s "
-            f"({result.where}).",
+            f"({result.where}); the tasks took {sum(seconds.values()):.0f} s of worker time "
+            f"when they ran ({task_time}).",
         ),  # fmt: skip
         (
             "p",
@@ -328,7 +336,8 @@ def report_blocks(
             "deviation over the seeds. The paper's columns are its KITTI raw drive of the "
             "same recording (matched by frame count and calibration date, docs/design.md "
             "section 9), run whole with the real networks; a replay renders the recording's "
-            "motion and may be shorter.",
+            "motion and may be shorter. `mono poses`: the poses a monocular run has (it "
+            "starts after its two-view initialisation), on which its APE is scored.",
         ),  # fmt: skip
         table1(data),
     ]
