@@ -121,3 +121,18 @@ def test_staging_is_all_or_nothing(tmp_path: Path) -> None:
 def test_a_worker_that_does_not_see_the_cache_says_so(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="on a cluster --out must be on a filesystem"):
         Cache(tmp_path / "elsewhere").check_visible()
+
+
+def test_the_command_prints_its_spec_and_names_what_is_missing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from motslam.cli import main
+
+    assert main(["suite", "--print-spec"]) == 0
+    assert yaml.safe_load(capsys.readouterr().out) == yaml.safe_load(DEFAULT_SPEC)
+    assert main(["suite"]) == 2
+    assert "out: motslam suite needs --out DIR" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sequences: [{scenario: urban, seeds: [x]}]\n")
+    assert main(["suite", str(bad), "--out", str(tmp_path / "o"), "--serial"]) == 2
+    assert "sequences[0].seeds" in capsys.readouterr().err
