@@ -338,7 +338,19 @@ check() raises ValueError naming the first setting out of its range.)doc");
               throw py::value_error(e.what());
             }
           },
-          "'motslam' (default), 'rgbd' (every point from depth) or 'mono' (no depth).");
+          "'motslam' (default), 'rgbd' (every point from depth) or 'mono' (no depth).")
+      .def_property(
+          "association", [](const Config& c) { return association_name(c.association); },
+          [](Config& c, const std::string& s) {
+            try {
+              c.association = association_from_name(s);
+            } catch (const std::invalid_argument& e) {
+              throw py::value_error(e.what());
+            }
+          },
+          "motslam mode: 'sort2d' (default: SORT on the 2D boxes, the paper's) or 'world3d' "
+          "(3D Kalman filter and 3D GIoU in the SLAM world frame, a low-score stage, 2D IoU "
+          "for detections without a 3D box).");
   // Every scalar setting from the one field table (config.h); the SORT settings are a struct
   // of their own (SortConfig, bound with the same table in bind_objects.cc).
   bool sort_bound = false;

@@ -26,6 +26,16 @@ Mode mode_from_name(const std::string& name) {
   throw std::invalid_argument("mode: expected 'motslam', 'rgbd' or 'mono', got '" + name + "'");
 }
 
+std::string association_name(Association association) {
+  return association == Association::kWorld3d ? "world3d" : "sort2d";
+}
+
+Association association_from_name(const std::string& name) {
+  if (name == "sort2d") return Association::kSort2d;
+  if (name == "world3d") return Association::kWorld3d;
+  throw std::invalid_argument("association: expected 'sort2d' or 'world3d', got '" + name + "'");
+}
+
 std::string number_text(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
@@ -93,6 +103,20 @@ StandingObjectFusionOptions standing_object_fusion_options(const Config& c) {
   StandingObjectFusionOptions o;
   o.depth_sigma = c.object_detection_depth_sigma;
   o.max_speed = c.object_standing_fusion_max_speed;
+  return o;
+}
+
+World3dOptions world3d_options(const Config& c) {
+  World3dOptions o;
+  o.giou_threshold = c.world3d_giou_threshold;
+  o.iou_threshold = c.world3d_iou_threshold;
+  o.high_score = c.min_detection_score;
+  o.low_score = c.world3d_low_score;
+  o.max_distance = c.world3d_max_distance;
+  o.max_age = c.world3d_max_age;
+  o.min_hits = c.world3d_min_hits;
+  o.class_aware = c.sort.class_aware;
+  o.persistent_confirmation = c.sort.persistent_confirmation;
   return o;
 }
 

@@ -34,6 +34,7 @@ System::System(const Config& config)
       object_tracker_(std::make_unique<ObjectTracker>(config, *object_map_)),
       mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
       sort_(config.sort),
+      world3d_(world3d_options(config)),
       static_objects_(static_object_options(config)) {}
 
 bool System::static_objects_on() const {
@@ -251,6 +252,12 @@ StepResult System::step(const FrameInput& input) {
     }
   }
   if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
+  if (config_.mode == Mode::kMotslam && config_.association == Association::kWorld3d) {
+    if (tr.state == TrackingState::kNewMap) world3d_.forget_world();
+    if (tr.state != TrackingState::kInitializing) {
+      world3d_.fuse((tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw()).inverse());
+    }
+  }
   if (objects_on) {
     // A lost frame's pose is a prediction: the object centres of it would be too.
     if (static_objects_on() && tr.state != TrackingState::kInitializing &&
@@ -351,9 +358,48 @@ void System::update_static_objects(const Frame& frame,
 
 void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
                            std::vector<ObjectMeasurement>& measurements) {
+  const bool world3d = config_.association == Association::kWorld3d;
+  const double min_score =
+      world3d ? std::min(config_.world3d_low_score, config_.min_detection_score)
+              : config_.min_detection_score;
   std::vector<int> kept;  // boxes are valid (check_frame_input)
   for (int k = 0; k < d.size(); ++k) {
-    if (d.scores(k) >= config_.min_detection_score) kept.push_back(k);
+    if (d.scores(k) >= min_score) kept.push_back(k);
+  }
+  std::vector<Track> tracks;
+  if (world3d) {
+    World3dDetections wd;
+    const int nk = static_cast<int>(kept.size());
+    wd.boxes.resize(nk, 4);
+    wd.scores.resize(nk);
+    wd.labels.resize(nk);
+    wd.boxes3d.resize(nk, 7);
+    for (int j = 0; j < nk; ++j) {
+      wd.boxes.row(j) = d.boxes.row(kept[j]);
+      wd.scores(j) = d.scores(kept[j]);
+      wd.labels(j) = d.labels(kept[j]);
+      wd.boxes3d.row(j) = d.boxes3d.row(kept[j]);
+    }
+    // The camera is tracked after its keypoints are labelled: its predicted pose places this
+    // frame's 3D boxes for the matching; fuse() redoes it with the final pose.
+    const std::optional<SE3> T_cw = tracker_->predicted_T_cw();
+    tracks = world3d_.update(wd, T_cw ? T_cw->inverse() : SE3());
+    // Low-score detections that extend no track are dropped, as SORT never saw them.
+    std::vector<int> index(static_cast<size_t>(nk), -1);
+    for (const Track& t : tracks) {
+      if (t.detection_index >= 0) index[static_cast<size_t>(t.detection_index)] = 0;
+    }
+    std::vector<int> used;
+    for (int j = 0; j < nk; ++j) {
+      if (index[static_cast<size_t>(j)] == 0 || wd.scores(j) >= config_.min_detection_score) {
+        index[static_cast<size_t>(j)] = static_cast<int>(used.size());
+        used.push_back(kept[j]);
+      }
+    }
+    for (Track& t : tracks) {
+      if (t.detection_index >= 0) t.detection_index = index[static_cast<size_t>(t.detection_index)];
+    }
+    kept = used;
   }
   const int n = static_cast<int>(kept.size());
   SortTracker::Boxes boxes(n, 4);
@@ -364,7 +410,7 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     scores(j) = d.scores(kept[j]);
     labels(j) = d.labels(kept[j]);
   }
-  const std::vector<Track> tracks = sort_.update(boxes, scores, labels);
+  if (!world3d) tracks = sort_.update(boxes, scores, labels);
   measurements.clear();
   for (const Track& t : tracks) {
     ObjectMeasurement m;
@@ -565,6 +611,8 @@ void System::save(SystemPart part, ArchiveWriter& w, ArchiveSaveRefs& refs) cons
       return;
     case SystemPart::kSort:
       sort_.save(w);
+      // Only a world3d system writes its tracker, so a sort2d file is as before.
+      if (config_.association == Association::kWorld3d) world3d_.save(w);
       return;
     case SystemPart::kStaticObjects:
       static_objects_.save(w);
@@ -604,6 +652,7 @@ void System::load(SystemPart part, ArchiveReader& r, const ArchiveLoadRefs& refs
       return;
     case SystemPart::kSort:
       sort_.load(r);
+      if (config_.association == Association::kWorld3d) world3d_.load(r);
       return;
     case SystemPart::kStaticObjects:
       static_objects_.load(r);

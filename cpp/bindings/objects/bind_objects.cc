@@ -16,7 +16,10 @@
 #include "motslam/config.h"
 #include "motslam/objects/hungarian.h"
 #include "motslam/objects/keypoint_labels.h"
+#include "motslam/objects/box3d_kalman_filter.h"
+#include "motslam/objects/giou3d.h"
 #include "motslam/objects/sort_tracker.h"
+#include "motslam/objects/world3d_tracker.h"
 #include "numpy_views.h"
 
 namespace motslam::bindings {
@@ -107,6 +110,67 @@ std::vector<Track> py_update(SortTracker& tracker, py::handle boxes, py::handle 
   const Eigen::VectorXi lv = Eigen::Map<const Eigen::VectorXi>(l.data(), b.rows());
   py::gil_scoped_release release;
   return tracker.update(b, s, lv);
+}
+
+using Vector7 = Eigen::Matrix<double, 7, 1>;
+
+Vector7 vector7(py::handle obj, const char* name, const char* expected) {
+  py::array_t<double> a = require_array(obj, name, {7}, expected);
+  const auto r = a.unchecked<1>();
+  Vector7 v;
+  for (int k = 0; k < 7; ++k) v(k) = r(k);
+  return v;
+}
+
+py::array_t<double> vector_array(const Eigen::VectorXd& v) {
+  py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.data(), v.data() + v.size(), a.mutable_data());
+  return a;
+}
+
+py::array_t<double> matrix_array(const Eigen::MatrixXd& m) {
+  py::array_t<double> a({static_cast<py::ssize_t>(m.rows()), static_cast<py::ssize_t>(m.cols())});
+  auto w = a.mutable_unchecked<2>();
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j) w(i, j) = m(i, j);
+  return a;
+}
+
+OrientedBox oriented_box(py::handle obj, const char* name) {
+  const Vector7 v = vector7(obj, name, "(7,) [x, y, z, yaw, l, w, h]");
+  if (!v.allFinite() || !(v(4) > 0.0 && v(5) > 0.0 && v(6) > 0.0)) {
+    throw py::value_error(std::string(name) +
+                          ": expected finite [x, y, z, yaw, l, w, h] with l, w, h > 0");
+  }
+  return OrientedBox::from_vector(v);
+}
+
+std::vector<Track> py_update_world3d(World3dTracker& tracker, py::handle boxes, py::handle scores,
+                                     py::handle labels, py::handle boxes3d, const SE3& T_wc) {
+  const py::array any = py::array::ensure(boxes);
+  const bool empty = any && any.size() == 0 && any.ndim() == 1;
+  World3dDetections d;
+  d.boxes = empty ? Boxes(0, 4) : float_rows<4>(boxes, "boxes", "(N, 4) [x1, y1, x2, y2]");
+  const Eigen::Index n = d.boxes.rows();
+  py::array_t<double> s_a = require_array(scores, "scores", {n}, "(N,) with N = len(boxes)");
+  const py::array_t<std::int64_t> l_a =
+      require_int_array(labels, "labels", {n}, "(N,) with N = len(boxes)");
+  d.scores.resize(n);
+  const auto sr = s_a.unchecked<1>();
+  for (Eigen::Index i = 0; i < n; ++i) d.scores(i) = sr(i);
+  const std::vector<int> l = int_vector(l_a, "labels");
+  d.labels = Eigen::Map<const Eigen::VectorXi>(l.data(), n);
+  if (n == 0) {
+    d.boxes3d.resize(0, 7);
+  } else {
+    d.boxes3d = float_rows<7>(boxes3d, "boxes3d", "(N, 7) [x, y, z, h, w, l, ry] or NaN rows");
+    if (d.boxes3d.rows() != n) {
+      throw py::value_error("boxes3d: expected (N, 7) with N = len(boxes), got " +
+                            std::to_string(d.boxes3d.rows()) + " rows");
+    }
+  }
+  py::gil_scoped_release release;
+  return tracker.update(d, T_wc);
 }
 
 Points keypoint_rows(py::handle keypoints) {
@@ -254,6 +318,110 @@ cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
       .def("reset", &SortTracker::reset, "No tracks, frame_count 0, ids restart at 1.")
       .def_property_readonly("config", &SortTracker::config)
       .def_property_readonly("frame_count", &SortTracker::frame_count);
+
+  m.def(
+      "giou_3d",
+      [](py::handle a, py::handle b) { return giou_3d(oriented_box(a, "a"), oriented_box(b, "b")); },
+      py::arg("a"), py::arg("b"),
+      "3D GIoU of two boxes (7,) [x, y, z, yaw, l, w, h] (geometric centre, yaw about the "
+      "vertical y axis as rot_y, length along the box's x, width along its z, height along y), "
+      "as AB3DMOT computes it: bird's-eye intersection times height overlap over the union, "
+      "minus the share of the enclosing volume (convex hull of the corners) outside the union.");
+  m.def(
+      "iou_3d",
+      [](py::handle a, py::handle b) { return iou_3d(oriented_box(a, "a"), oriented_box(b, "b")); },
+      py::arg("a"), py::arg("b"), "3D IoU of two boxes (7,) as giou_3d takes them.");
+  m.def(
+      "world_box",
+      [](py::handle box_c, const SE3& T_wc) {
+        return vector_array(world_box(vector7(box_c, "box_c", "(7,) [x, y, z, h, w, l, ry]"), T_wc));
+      },
+      py::arg("box_c"), py::arg("T_wc"),
+      "A camera-frame KITTI box (7,) [x, y, z, h, w, l, ry] as the world box (7,) [x, y, z, "
+      "yaw, l, w, h] (geometric centre) under the camera -> world pose T_wc.");
+
+  py::class_<Box3dKalmanFilter>(m, "Box3dKalmanFilter", R"doc(
+AB3DMOT's constant-velocity Kalman filter on [x, y, z, yaw, l, w, h, vx, vy, vz] (see
+cpp/include/motslam/objects/box3d_kalman_filter.h for the matrices and the yaw correction).)doc")
+      .def(py::init([](py::handle z) {
+             return Box3dKalmanFilter(vector7(z, "z", "(7,) [x, y, z, yaw, l, w, h]"));
+           }),
+           py::arg("z"), "A filter born at the measurement z (7,), zero velocity.")
+      .def("predict", &Box3dKalmanFilter::predict)
+      .def(
+          "update",
+          [](Box3dKalmanFilter& f, py::handle z) {
+            f.update(vector7(z, "z", "(7,) [x, y, z, yaw, l, w, h]"));
+          },
+          py::arg("z"))
+      .def_property_readonly("x", [](const Box3dKalmanFilter& f) { return vector_array(f.state()); },
+                             "(10,) the state.")
+      .def_property_readonly(
+          "P", [](const Box3dKalmanFilter& f) { return matrix_array(f.covariance()); },
+          "(10, 10) the covariance.")
+      .def_static("F", []() { return matrix_array(Box3dKalmanFilter::F()); })
+      .def_static("Q", []() { return matrix_array(Box3dKalmanFilter::Q()); })
+      .def_static("P0", []() { return matrix_array(Box3dKalmanFilter::P0()); })
+      .def_static("R", []() { return matrix_array(Box3dKalmanFilter::R()); })
+      .def_static("corrected_yaw", &Box3dKalmanFilter::corrected_yaw, py::arg("predicted"),
+                  py::arg("measured"));
+
+  const World3dOptions wo;
+  py::class_<World3dOptions>(m, "World3dOptions",
+                             "Settings of World3dTracker (world3d_tracker.h; Config.world3d_*).")
+      .def(py::init([](double giou_threshold, double iou_threshold, double high_score,
+                       double low_score, double max_distance, int max_age, int min_hits) {
+             World3dOptions o;
+             o.giou_threshold = giou_threshold;
+             o.iou_threshold = iou_threshold;
+             o.high_score = high_score;
+             o.low_score = low_score;
+             o.max_distance = max_distance;
+             o.max_age = max_age;
+             o.min_hits = min_hits;
+             try {
+               o.validate();
+             } catch (const std::invalid_argument& e) {
+               throw py::value_error(e.what());
+             }
+             return o;
+           }),
+           py::arg("giou_threshold") = wo.giou_threshold, py::arg("iou_threshold") = wo.iou_threshold,
+           py::arg("high_score") = wo.high_score, py::arg("low_score") = wo.low_score,
+           py::arg("max_distance") = wo.max_distance, py::arg("max_age") = wo.max_age,
+           py::arg("min_hits") = wo.min_hits)
+      .def_readonly("giou_threshold", &World3dOptions::giou_threshold)
+      .def_readonly("iou_threshold", &World3dOptions::iou_threshold)
+      .def_readonly("high_score", &World3dOptions::high_score)
+      .def_readonly("low_score", &World3dOptions::low_score)
+      .def_readonly("max_distance", &World3dOptions::max_distance)
+      .def_readonly("max_age", &World3dOptions::max_age)
+      .def_readonly("min_hits", &World3dOptions::min_hits);
+
+  py::class_<World3dTracker>(m, "World3dTracker", R"doc(
+World-frame 3D multi-object tracker (Config.association "world3d"): AB3DMOT's 3D Kalman filter
+and 3D GIoU with Hungarian assignment, a low-score second stage, 2D IoU for detections without a
+3D box. Returns SortTracker's Track rows; see cpp/include/motslam/objects/world3d_tracker.h.)doc")
+      .def(py::init<const World3dOptions&>(), py::arg("options") = World3dOptions())
+      .def("update", &py_update_world3d, py::arg("boxes"), py::arg("scores"), py::arg("labels"),
+           py::arg("boxes3d"), py::arg("T_wc"),
+           "Associates one frame: boxes (N, 4), scores (N,), labels (N,), boxes3d (N, 7) "
+           "camera-frame [x, y, z, h, w, l, ry] (NaN rows: none) under the camera -> world pose "
+           "T_wc. Returns all live tracks in id order.")
+      .def("fuse", &World3dTracker::fuse, py::arg("T_wc"),
+           "Fuses the last update's 3D boxes with the frame's final camera -> world pose.")
+      .def("forget_world", &World3dTracker::forget_world)
+      .def("tracks", &World3dTracker::tracks)
+      .def(
+          "world_box_of",
+          [](const World3dTracker& t, int id) -> py::object {
+            const auto b = t.world_box_of(id);
+            if (!b) return py::none();
+            return vector_array(*b);
+          },
+          py::arg("track_id"), "The track's 3D state [x, y, z, yaw, l, w, h], or None.")
+      .def("reset", &World3dTracker::reset)
+      .def_property_readonly("frame_count", &World3dTracker::frame_count);
 
   m.def(
       "detection_track_ids",

@@ -18,6 +18,7 @@
 #include "motslam/objects/sort_tracker.h"
 #include "motslam/objects/standing_object_fusion.h"
 #include "motslam/objects/static_objects.h"
+#include "motslam/objects/world3d_tracker.h"
 #include "motslam/optimization/pose_optimizer.h"
 
 namespace motslam {
@@ -34,6 +35,16 @@ enum class Mode { kMotslam, kRgbd, kMono };
 std::string mode_name(Mode mode);
 /// Inverse of mode_name; throws std::invalid_argument naming the accepted values.
 Mode mode_from_name(const std::string& name);
+
+/// How kMotslam turns detections into tracks. kSort2d (default): SORT on the 2D boxes, the
+/// paper's (sort_tracker.h). kWorld3d: AB3DMOT's 3D filter and GIoU in the SLAM world frame,
+/// with a low-score stage; 2D IoU for detections without a 3D box (world3d_tracker.h).
+enum class Association { kSort2d, kWorld3d };
+
+/// "sort2d" | "world3d".
+std::string association_name(Association association);
+/// Inverse of association_name; throws std::invalid_argument naming the accepted values.
+Association association_from_name(const std::string& name);
 
 struct Config {
   /// Pinhole camera of the input images (KITTI tracking's P2 by default).
@@ -100,7 +111,15 @@ struct Config {
 
   // --- objects (kMotslam only; kRgbd, the paper's baseline, and kMono ignore detections) ---
   double min_detection_score = 0.9;
+  Association association = Association::kSort2d;
   SortConfig sort;
+  /// world3d association (world3d_tracker.h); its high score is min_detection_score.
+  double world3d_giou_threshold = -0.2;
+  double world3d_iou_threshold = 0.3;
+  double world3d_low_score = 0.5;
+  double world3d_max_distance = 10.0;
+  int world3d_max_age = 2;
+  int world3d_min_hits = 3;
   /// Keypoints on a mask's border (ORB corners sit on silhouettes) otherwise leak into the
   /// background (docs/experiments.md, "Mask margin and missed-track labels on dense traffic").
   int mask_margin_px = 10;
@@ -175,6 +194,7 @@ struct Config {
 
 StaticObjectOptions static_object_options(const Config& config);
 StandingObjectFusionOptions standing_object_fusion_options(const Config& config);
+World3dOptions world3d_options(const Config& config);
 /// The pose-only optimisation of an object on its foreground points.
 PoseOptimizerOptions object_pose_options(const Config& config);
 
@@ -400,6 +420,21 @@ void visit_config_fields(V&& v) {
          "A detection only matches tracks of its label."));
   v(sort("persistent_confirmation", &SortConfig::persistent_confirmation, yes_no,
          "A confirmed track stays confirmed until erased."));
+  v(f("world3d_giou_threshold", &C::world3d_giou_threshold, R::closed(-1.0, 1.0),
+      "association world3d: 3D pairs with GIoU below this are not matched."));
+  v(f("world3d_iou_threshold", &C::world3d_iou_threshold, R::closed(0.0, 1.0),
+      "association world3d: 2D pairs (a detection or track without a 3D box) with IoU below "
+      "this are not matched."));
+  v(f("world3d_low_score", &C::world3d_low_score, R::closed(0.0, 1.0),
+      "association world3d: detections from this score up to min_detection_score may extend "
+      "unmatched tracks (a second stage) but never start one; >= min_detection_score: off."));
+  v(f("world3d_max_distance", &C::world3d_max_distance, R::above(0.0, "m"),
+      "association world3d: 3D pairs with centres further apart (m) are not matched."));
+  v(f("world3d_max_age", &C::world3d_max_age, R::at_least(0),
+      "association world3d: a track unseen for more frames than this is erased."));
+  v(f("world3d_min_hits", &C::world3d_min_hits, R::at_least(0),
+      "association world3d: matches in a row (after the creating detection) before "
+      "confirmation."));
   v(f("mask_margin_px", &C::mask_margin_px, R::at_least(0, "px"),
       "Dilation (px) of masks (or boxes) when labelling keypoints."));
   v(f("missed_track_frames", &C::missed_track_frames, R::at_least(0),

@@ -22,6 +22,7 @@
 #include "motslam/features/orb_extractor.h"
 #include "motslam/geometry/se3.h"
 #include "motslam/objects/sort_tracker.h"
+#include "motslam/objects/world3d_tracker.h"
 #include "motslam/objects/static_objects.h"
 #include "motslam/slam/tracker.h"
 
@@ -175,7 +176,9 @@ class System {
 
  private:
   /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
-  /// dropped too), then the frame's keypoint labels from the instance map (or the boxes).
+  /// dropped too), or with association world3d the World3dTracker on those from
+  /// world3d_low_score (the low ones kept only where they extend a track), then the frame's
+  /// keypoint labels from the instance map (or the boxes).
   /// `measurements` receives every live track for the object engine.
   void track_objects(const Detections& detections, Frame& frame, StepResult& out,
                      std::vector<ObjectMeasurement>& measurements);
@@ -217,6 +220,7 @@ class System {
   std::vector<FrameRecord> records_;
   std::vector<Detections> detections_;  // of the last frame only (later issues use them)
   SortTracker sort_;
+  World3dTracker world3d_;  // Config.association world3d (sort_ otherwise)
   StaticObjectClassifier static_objects_;
   long next_frame_id_ = 0;
   mutable std::mutex mutex_;  // one step at a time; readers wait for it

@@ -74,6 +74,13 @@ void write_config(ArchiveWriter& w, const Config& config) {
   mode.tag = kTagString;
   mode.s = mode_name(config.mode);
   entries.emplace_back("mode", mode);
+  // Written only when it is not the default, so that a sort2d system's file is unchanged.
+  if (config.association != Association::kSort2d) {
+    ConfigValue association;
+    association.tag = kTagString;
+    association.s = association_name(config.association);
+    entries.emplace_back("association", association);
+  }
 
   w.size(entries.size());
   for (const auto& [name, v] : entries) {
@@ -165,6 +172,9 @@ Config read_config(ArchiveReader& r) {
   try {
     config.camera = PinholeCamera(cam_d[0], cam_d[1], cam_d[2], cam_d[3], cam_i[0], cam_i[1]);
     if (const ConfigValue* v = take("mode", kTagString)) config.mode = mode_from_name(v->s);
+    if (const ConfigValue* v = take("association", kTagString)) {
+      config.association = association_from_name(v->s);
+    }
   } catch (const std::invalid_argument& e) {
     r.fail("config", e.what());
   }

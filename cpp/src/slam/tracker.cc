@@ -32,6 +32,11 @@ std::string tracking_state_name(TrackingState state) {
 Tracker::Tracker(const Config& config, Map& map)
     : config_(config), map_(map), optimizer_(config.camera), relocalizer_(config) {}
 
+std::optional<SE3> Tracker::predicted_T_cw() const {
+  if (!last_frame_ || state_ == TrackingState::kInitializing) return std::nullopt;
+  return has_velocity_ ? velocity_ * last_frame_->T_cw() : last_frame_->T_cw();
+}
+
 TrackResult Tracker::track(Frame& frame) {
   if (state_ == TrackingState::kInitializing || reinitializing_) return track_initializing(frame);
   TrackResult result;

@@ -72,6 +72,9 @@ class Tracker {
   TrackResult track(Frame& frame);
 
   TrackingState state() const { return state_; }
+  /// The constant-velocity prediction of the next frame's T_cw (the last frame's pose when no
+  /// velocity is known yet); none before the first tracked frame.
+  std::optional<SE3> predicted_T_cw() const;
   /// The keyframe sharing most points with the last frame (null before initialisation).
   const std::shared_ptr<KeyFrame>& reference_keyframe() const { return reference_kf_; }
 
