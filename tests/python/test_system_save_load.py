@@ -298,3 +298,16 @@ def test_every_config_field_survives(tmp_path: Path) -> None:
     loaded = _core.System.load(os.fspath(path))
     assert config_to_dict(loaded.config) == changed
     assert loaded.last_timestamp() is None
+
+
+def test_world3d_association_continues_identically(highway: Scene, tmp_path: Path) -> None:
+    config = _core.Config(camera=highway.seq.camera, mode="motslam")
+    config.association = "world3d"
+    config.world3d_min_hits = 1
+    candidates = list(range(8, 14))
+    outs, _, checked = _check_continuations(
+        config, highway.frames, candidates, tmp_path, _keyframe_and_not(candidates)
+    )
+    assert outs[min(checked)].objects
+    loaded = System.load(tmp_path / f"after_{min(checked)}.motslam")
+    assert loaded.config.association == "world3d"

@@ -33,6 +33,7 @@ def make_frontend(
     masks: str | os.PathLike[str] | None = None,
     detections_camera: int = 0,
     calib: str | os.PathLike[str] | None = None,
+    keep_unmatched_3d: bool = False,
     weights: str | os.PathLike[str] | None = None,
     networks: Iterable[str] = NETWORKS,
 ) -> Frontend:
@@ -44,7 +45,7 @@ def make_frontend(
             ``networks`` from the checkpoints in ``weights``) or ``none`` (images only).
         loader: the frames.
         seed: seed of the oracle's noise (also the precomputed front-end's depth noise).
-        detections, masks, detections_camera, calib: see
+        detections, masks, detections_camera, calib, keep_unmatched_3d: see
             :class:`~motslam.frontends.PrecomputedFrontend`.
         weights, networks: see :meth:`~motslam.frontends.NeuralFrontend.from_weights`.
 
@@ -73,6 +74,7 @@ def make_frontend(
             masks=masks,
             detections_camera=detections_camera,
             calib=calib,
+            keep_unmatched_3d=keep_unmatched_3d,
         )
     if weights is None:
         raise ValueError("weights: --frontend neural needs --weights DIR (a checkpoint folder)")

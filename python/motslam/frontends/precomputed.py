@@ -25,6 +25,11 @@ detection whose 2D box (PointRCNN's own; FCOS3D's projected with the camera) ove
 one-to-one, with IoU >= ``box3d_iou`` (else a NaN row). This is the least merging the
 replay needs; the system's own score/IoU merging rule (docs/design.md section 1) is a separate step.
 
+With ``keep_unmatched_3d`` (replay folders, PointRCNN), the 3D detections that no 2D detection
+took follow the 2D ones as rows of their own: PointRCNN's 2D box (clipped to the image), its
+logit mapped to 0..1 by a sigmoid, its 3D box. The world-frame association
+(``Config.association = "world3d"``) tracks them; 2D SORT would take their boxes as 2D ones.
+
 Masks come from the sequence's rendered ``instances/``: each detection takes the mask of the
 ground-truth object (label_02 row of the frame) its box overlaps best, one-to-one, with IoU >=
 ``mask_iou``. A detection that matches no object (a false positive) gets the pixels of its
@@ -140,6 +145,8 @@ class PrecomputedFrontend(Frontend):
         box3d_iou: least 2D IoU to attach a 3D detection to a 2D one.
         mask_iou: least IoU between a detection and a mask (or labelled object) to take it.
         unmatched_mask: replay folders: ``"box"`` or ``"empty"`` (module docstring).
+        keep_unmatched_3d: replay folders with PointRCNN 3D boxes: the 3D detections that match
+            no 2D one become rows of their own (module docstring).
         detections: a KITTI tracking result file, a KITTI object folder or a replay
             ``detections/`` folder; default: the sequence's ``detections/``.
         masks: a KITTI-MOTS PNG folder or a COCO RLE JSON file; default: none (replay
@@ -161,6 +168,7 @@ class PrecomputedFrontend(Frontend):
         box3d_iou: float = 0.5,
         mask_iou: float = 0.5,
         unmatched_mask: str = "box",
+        keep_unmatched_3d: bool = False,
         detections: str | os.PathLike[str] | None = None,
         masks: str | os.PathLike[str] | None = None,
         detections_camera: int = 0,
@@ -198,6 +206,11 @@ class PrecomputedFrontend(Frontend):
         self.box3d_iou = float(box3d_iou)
         self.mask_iou = float(mask_iou)
         self.unmatched_mask = unmatched_mask
+        if keep_unmatched_3d and detector_3d != "pointrcnn":
+            raise ValueError(
+                f"keep_unmatched_3d: needs detector_3d 'pointrcnn', got {detector_3d!r}"
+            )
+        self.keep_unmatched_3d = bool(keep_unmatched_3d)
         self._width, self._height = int(self.camera.width), int(self.camera.height)
         self._labels = tracked_labels(self.source.gt_labels)
         oracle_noise = noise if noise is not None else OracleNoise()
@@ -293,18 +306,42 @@ class PrecomputedFrontend(Frontend):
         clipped[:, [0, 2]] = np.clip(clipped[:, [0, 2]], 0.0, self._width)
         clipped[:, [1, 3]] = np.clip(clipped[:, [1, 3]], 0.0, self._height)
         boxes3d = np.full((n, 7), np.nan)
+        scores = d2.score.astype(np.float64)
         if self._dets3d is not None and self._boxes3d_2d is not None:
             sel = np.flatnonzero(self._dets3d.frame == i)
             boxes_2d_of_3d = self._boxes3d_2d[sel]
             finite = np.all(np.isfinite(boxes_2d_of_3d), axis=1)
             sel, boxes_2d_of_3d = sel[finite], boxes_2d_of_3d[finite]
+            taken = np.zeros(len(sel), dtype=bool)
             for a, b, _ in match_boxes(clipped, boxes_2d_of_3d, self.box3d_iou):
                 boxes3d[a] = self._dets3d.boxes3d[sel[b]]
+                taken[b] = True
+            if self.keep_unmatched_3d:
+                rest = np.flatnonzero(~taken)
+                rest = rest[np.argsort(-self._dets3d.score[sel[rest]], kind="stable")]
+                extra = boxes_2d_of_3d[rest].astype(np.float64).copy()
+                extra[:, [0, 2]] = np.clip(extra[:, [0, 2]], 0.0, self._width)
+                extra[:, [1, 3]] = np.clip(extra[:, [1, 3]], 0.0, self._height)
+                seen = (extra[:, 2] > extra[:, 0]) & (extra[:, 3] > extra[:, 1])
+                rest, extra = rest[seen], extra[seen]
+                extra_labels = np.array(
+                    [CLASS_IDS.get(str(t), -1) for t in self._dets3d.type[sel[rest]]],
+                    dtype=np.int32,
+                ).reshape(len(rest))
+                known = extra_labels >= 0
+                rest, extra, extra_labels = rest[known], extra[known], extra_labels[known]
+                boxes = np.concatenate([boxes, extra])
+                clipped = np.concatenate([clipped, extra])
+                scores = np.concatenate(
+                    [scores, _sigmoid(self._dets3d.score[sel[rest]].astype(np.float64))]
+                )
+                labels = np.concatenate([labels, extra_labels])
+                boxes3d = np.concatenate([boxes3d, self._dets3d.boxes3d[sel[rest]]])
         if self._mask_source is not None:
             masks = self._matched_masks(i, clipped)
         else:
             masks = self._replay_masks(i, clipped)
-        return RawDetections(boxes, d2.score.astype(np.float64), labels, masks, boxes3d)
+        return RawDetections(boxes, scores, labels, masks, boxes3d)
 
     def _matched_masks(
         self, i: int, boxes: FloatArray
