@@ -42,6 +42,7 @@ NOT_SAVED: dict[tuple[str, str], str] = {
     ("ObjectTracker", "objects_"): "a reference to the System's ObjectMap, which saves itself",
     ("ObjectTracker", "optimizer_"): "no state: made from the Config",
     ("SortTracker", "config_"): "settings: Config.sort",
+    ("World3dTracker", "options_"): "settings: made from the Config (world3d_options)",
     ("StaticObjectClassifier", "options_"): "settings: made from the Config",
     ("StandingObjectFusion", "options_"): "settings: made from the Config",
     ("System", "config_"): "the file's config section (io/config_codec), read before the rest",
@@ -51,6 +52,7 @@ NOT_SAVED: dict[tuple[str, str], str] = {
 
 #: The serialised classes (a class that gains save / load joins this list).
 SERIALISED = {
+    "Box3dKalmanFilter",
     "BoxKalmanFilter",
     "Detections",
     "Frame",
@@ -74,6 +76,8 @@ SERIALISED = {
     "System::FrameRecord",
     "Track",
     "Tracker",
+    "World3dTracker",
+    "World3dTracker::Entry",
 }
 
 #: Value types below the archive: class -> (header, the functions that save and load it).
