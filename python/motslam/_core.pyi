@@ -9,6 +9,7 @@ import numpy.typing
 import typing
 
 __all__: list[str] = [
+    "Box3dKalmanFilter",
     "Config",
     "ORB_TH_HIGH",
     "ORB_TH_LOW",
@@ -25,13 +26,17 @@ __all__: list[str] = [
     "System",
     "Track",
     "TrackedObject",
+    "World3dOptions",
+    "World3dTracker",
     "box3d_corners",
     "box3d_to_pose",
     "check_frame",
     "config_fields",
     "detection_track_ids",
     "get_num_threads",
+    "giou_3d",
     "hamming_distance",
+    "iou_3d",
     "label_keypoints",
     "label_keypoints_in_boxes",
     "linear_assignment",
@@ -42,6 +47,7 @@ __all__: list[str] = [
     "pose_to_box3d",
     "project_box3d",
     "set_num_threads",
+    "world_box",
 ]
 
 class SO3:
@@ -561,6 +567,103 @@ class SortTracker:
     @property
     def frame_count(self) -> int: ...
 
+class Box3dKalmanFilter:
+    """
+    AB3DMOT's constant-velocity Kalman filter on [x, y, z, yaw, l, w, h, vx, vy, vz] (see
+    cpp/include/motslam/objects/box3d_kalman_filter.h for the matrices and the yaw correction).
+    """
+    @staticmethod
+    def F() -> numpy.typing.NDArray[numpy.float64]: ...
+    @staticmethod
+    def P0() -> numpy.typing.NDArray[numpy.float64]: ...
+    @staticmethod
+    def Q() -> numpy.typing.NDArray[numpy.float64]: ...
+    @staticmethod
+    def R() -> numpy.typing.NDArray[numpy.float64]: ...
+    @staticmethod
+    def corrected_yaw(
+        predicted: typing.SupportsFloat | typing.SupportsIndex,
+        measured: typing.SupportsFloat | typing.SupportsIndex,
+    ) -> float: ...
+    def __init__(self, z: typing.Any) -> None:
+        """
+        A filter born at the measurement z (7,), zero velocity.
+        """
+    def predict(self) -> None: ...
+    def update(self, z: typing.Any) -> None: ...
+    @property
+    def P(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (10, 10) the covariance.
+        """
+    @property
+    def x(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (10,) the state.
+        """
+
+class World3dOptions:
+    """
+    Settings of World3dTracker (world3d_tracker.h; Config.world3d_*).
+    """
+    def __init__(
+        self,
+        giou_threshold: typing.SupportsFloat | typing.SupportsIndex = -0.2,
+        iou_threshold: typing.SupportsFloat | typing.SupportsIndex = 0.3,
+        high_score: typing.SupportsFloat | typing.SupportsIndex = 0.9,
+        low_score: typing.SupportsFloat | typing.SupportsIndex = 0.5,
+        max_distance: typing.SupportsFloat | typing.SupportsIndex = 10.0,
+        max_age: typing.SupportsInt | typing.SupportsIndex = 2,
+        min_hits: typing.SupportsInt | typing.SupportsIndex = 3,
+    ) -> None: ...
+    def __repr__(self) -> str: ...
+    @property
+    def giou_threshold(self) -> float: ...
+    @property
+    def high_score(self) -> float: ...
+    @property
+    def iou_threshold(self) -> float: ...
+    @property
+    def low_score(self) -> float: ...
+    @property
+    def max_age(self) -> int: ...
+    @property
+    def max_distance(self) -> float: ...
+    @property
+    def min_hits(self) -> int: ...
+
+class World3dTracker:
+    """
+    World-frame 3D multi-object tracker (Config.association "world3d"): AB3DMOT's 3D Kalman filter
+    and 3D GIoU with Hungarian assignment, a low-score second stage, 2D IoU for detections without a
+    3D box. Returns SortTracker's Track rows; see cpp/include/motslam/objects/world3d_tracker.h.
+    """
+    def __init__(self, options: World3dOptions = ...) -> None: ...
+    def forget_world(self) -> None: ...
+    def fuse(self, T_wc: SE3) -> None:
+        """
+        Fuses the last update's 3D boxes with the frame's final camera -> world pose.
+        """
+    def reset(self) -> None: ...
+    def tracks(self) -> list[Track]: ...
+    def update(
+        self,
+        boxes: typing.Any,
+        scores: typing.Any,
+        labels: typing.Any,
+        boxes3d: typing.Any,
+        T_wc: SE3,
+    ) -> list[Track]:
+        """
+        Associates one frame: boxes (N, 4), scores (N,), labels (N,), boxes3d (N, 7) camera-frame [x, y, z, h, w, l, ry] (NaN rows: none) under the camera -> world pose T_wc. Returns all live tracks in id order.
+        """
+    def world_box_of(self, track_id: typing.SupportsInt | typing.SupportsIndex) -> typing.Any:
+        """
+        The track's 3D state [x, y, z, yaw, l, w, h], or None.
+        """
+    @property
+    def frame_count(self) -> int: ...
+
 class Config:
     """
     Settings of the SLAM system. Config(**kwargs) sets any of the attributes below, e.g.
@@ -572,6 +675,13 @@ class Config:
         """
         Raises ValueError 'Config.<name>: expected <form>, got <value>' for the first setting out of its range or breaking a rule between settings.
         """
+    @property
+    def association(self) -> str:
+        """
+        motslam mode: 'sort2d' (default: SORT on the 2D boxes, the paper's) or 'world3d' (3D Kalman filter and 3D GIoU in the SLAM world frame, a low-score stage, 2D IoU for detections without a 3D box).
+        """
+    @association.setter
+    def association(self, arg1: str) -> None: ...
     @property
     def ba_iterations_refine(self) -> int:
         """
@@ -1179,6 +1289,48 @@ class Config:
         """
     @virtual_baseline.setter
     def virtual_baseline(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_giou_threshold(self) -> float:
+        """
+        association world3d: 3D pairs with GIoU below this are not matched.
+        """
+    @world3d_giou_threshold.setter
+    def world3d_giou_threshold(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_iou_threshold(self) -> float:
+        """
+        association world3d: 2D pairs (a detection or track without a 3D box) with IoU below this are not matched.
+        """
+    @world3d_iou_threshold.setter
+    def world3d_iou_threshold(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_low_score(self) -> float:
+        """
+        association world3d: detections from this score up to min_detection_score may extend unmatched tracks (a second stage) but never start one; >= min_detection_score: off.
+        """
+    @world3d_low_score.setter
+    def world3d_low_score(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_max_age(self) -> int:
+        """
+        association world3d: a track unseen for more frames than this is erased.
+        """
+    @world3d_max_age.setter
+    def world3d_max_age(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_max_distance(self) -> float:
+        """
+        association world3d: 3D pairs with centres further apart (m) are not matched.
+        """
+    @world3d_max_distance.setter
+    def world3d_max_distance(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_min_hits(self) -> int:
+        """
+        association world3d: matches in a row (after the creating detection) before confirmation.
+        """
+    @world3d_min_hits.setter
+    def world3d_min_hits(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
 
 class TrackedObject:
     """
@@ -1409,9 +1561,19 @@ def get_num_threads() -> int:
     Threads of the engine's OpenCV (cv::getNumThreads).
     """
 
+def giou_3d(a: typing.Any, b: typing.Any) -> float:
+    """
+    3D GIoU of two boxes (7,) [x, y, z, yaw, l, w, h] (geometric centre, yaw about the vertical y axis as rot_y, length along the box's x, width along its z, height along y), as AB3DMOT computes it: bird's-eye intersection times height overlap over the union, minus the share of the enclosing volume (convex hull of the corners) outside the union.
+    """
+
 def hamming_distance(a: typing.Any, b: typing.Any) -> numpy.typing.NDArray[numpy.int32]:
     """
     (N, M) int32 Hamming distances between the rows of a (N, 32) uint8 and b (M, 32) uint8.
+    """
+
+def iou_3d(a: typing.Any, b: typing.Any) -> float:
+    """
+    3D IoU of two boxes (7,) as giou_3d takes them.
     """
 
 def label_keypoints(
@@ -1508,6 +1670,11 @@ def project_box3d(
 def set_num_threads(n: typing.SupportsInt | typing.SupportsIndex) -> None:
     """
     Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own work and Ceres run single-threaded, so results do not depend on it.
+    """
+
+def world_box(box_c: typing.Any, T_wc: SE3) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    A camera-frame KITTI box (7,) [x, y, z, h, w, l, ry] as the world box (7,) [x, y, z, yaw, l, w, h] (geometric centre) under the camera -> world pose T_wc.
     """
 
 ORB_TH_HIGH: int = 100

@@ -396,7 +396,16 @@ cpp/include/motslam/objects/box3d_kalman_filter.h for the matrices and the yaw c
       .def_readonly("low_score", &World3dOptions::low_score)
       .def_readonly("max_distance", &World3dOptions::max_distance)
       .def_readonly("max_age", &World3dOptions::max_age)
-      .def_readonly("min_hits", &World3dOptions::min_hits);
+      .def_readonly("min_hits", &World3dOptions::min_hits)
+      .def("__repr__", [](const World3dOptions& o) {
+        return "World3dOptions(giou_threshold=" + number_text(o.giou_threshold) +
+               ", iou_threshold=" + number_text(o.iou_threshold) +
+               ", high_score=" + number_text(o.high_score) +
+               ", low_score=" + number_text(o.low_score) +
+               ", max_distance=" + number_text(o.max_distance) +
+               ", max_age=" + std::to_string(o.max_age) +
+               ", min_hits=" + std::to_string(o.min_hits) + ")";
+      });
 
   py::class_<World3dTracker>(m, "World3dTracker", R"doc(
 World-frame 3D multi-object tracker (Config.association "world3d"): AB3DMOT's 3D Kalman filter

@@ -229,7 +229,14 @@ std::vector<Track> World3dTracker::update(const World3dDetections& d, const SE3&
     const int i = track_det[k];
     if (i < 0) continue;
     Entry& e = entries_[k];
-    e.filter.update(d.boxes.row(i).transpose());
+    const Eigen::Vector4d db = d.boxes.row(i).transpose();
+    // A pair the 3D stages made may disagree in the image (a 2D filter that coasted, or was
+    // born from a 3D-only box): its 2D state restarts at the detection, as SORT's new track.
+    if (box_iou(db, e.track.box) < options_.iou_threshold) {
+      e.filter = BoxKalmanFilter(db);
+    } else {
+      e.filter.update(db);
+    }
     if (has3d[i]) e.pending = d.boxes3d.row(i).transpose();
     Track& t = e.track;
     t.hits += 1;

@@ -21,7 +21,8 @@
 //      here (stage 1 turned that pair down).
 //   5. Stage 3: the low detections against the tracks still unmatched, as stage 1 then as
 //      stage 2. Low detections never start a track.
-//   6. A matched track fuses the detection's 2D box into its 2D filter; hits, hit_streak,
+//   6. A matched track fuses the detection's 2D box into its 2D filter (restarts the filter
+//      at it when their IoU is under iou_threshold, which a 3D match allows); hits, hit_streak,
 //      time_since_update, score and detection_index as in SortTracker; its 3D box is kept for
 //      fuse(). Each unmatched high detection starts a track (next id), with a 3D state when it
 //      has a 3D box.
