@@ -19,7 +19,8 @@ road (10 to 70 m ahead, inside the field of view) driving with a camera that dri
 10 m/s, each at its speed +- 0.5 m/s; detections are their 3D boxes with 0.2 m / 0.05 rad noise,
 projected for the 2D boxes, 5 % missed, 10 % scoring under the 0.9 filter. ``sort2d`` times
 ``SortTracker.update`` on the 2D boxes scoring 0.9 or more (what the engine passes it);
-``world3d`` times ``World3dTracker.update`` plus ``fuse`` on all of them with their 3D boxes.
+``world3d`` times ``World3dTracker.update`` plus ``fuse`` on all of them with their 3D boxes
+(the low-score stage on, from 0.5).
 """
 
 from __future__ import annotations
@@ -118,7 +119,7 @@ def association_table(objects: list[int], frames: int, clock: object) -> None:
             )
         for mode in ("sort2d", "world3d"):
             sort = _core.SortTracker(_core.SortConfig())
-            world = _core.World3dTracker(_core.World3dOptions())
+            world = _core.World3dTracker(_core.World3dOptions(low_score=0.5))
             times: list[float] = []
             live = []
             for i, (boxes, scores, labels, boxes3d, T_wc) in enumerate(data):

@@ -116,7 +116,7 @@ struct Config {
   /// world3d association (world3d_tracker.h); its high score is min_detection_score.
   double world3d_giou_threshold = -0.2;
   double world3d_iou_threshold = 0.3;
-  double world3d_low_score = 0.5;
+  double world3d_low_score = 0.9;
   double world3d_max_distance = 10.0;
   int world3d_max_age = 2;
   int world3d_min_hits = 3;

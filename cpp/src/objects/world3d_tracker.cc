@@ -168,6 +168,7 @@ std::vector<Track> World3dTracker::update(const World3dDetections& d, const SE3&
   std::vector<OrientedBox> det_w(n);
   std::vector<int> high3d, high2d, low3d, low2d;
   for (int i = 0; i < n; ++i) {
+    if (d.scores(i) < options_.low_score && d.scores(i) < options_.high_score) continue;
     const bool high = d.scores(i) >= options_.high_score;
     if (has3d[i]) {
       det_w[i] = OrientedBox::from_vector(world_box(d.boxes3d.row(i).transpose(), T_wc));

@@ -105,6 +105,7 @@ TEST(World3dTracker, CrossingPairLowScoreAndTwoDimensional) {
   const Scene scene;
   World3dOptions o;
   o.min_hits = 1;
+  o.low_score = 0.5;
   World3dTracker tracker(o);
   const SE3 T_wc;  // the camera stays at the world origin
   for (int f = 0; f <= 12; ++f) {
@@ -125,12 +126,29 @@ TEST(World3dTracker, CrossingPairLowScoreAndTwoDimensional) {
 
 TEST(World3dTracker, LowScoreDetectionsNeverStartTracks) {
   const Scene scene;
-  World3dTracker tracker;
+  World3dOptions o;
+  o.low_score = 0.5;
+  World3dTracker tracker(o);
   const std::vector<Track> tracks = tracker.update(scene.frame(0, 0.6, true, false), SE3());
   EXPECT_TRUE(tracks.empty());
   // The same detection at a high score does start one.
   const std::vector<Track> t2 = tracker.update(scene.frame(1, 0.95, true, true), SE3());
   EXPECT_EQ(static_cast<int>(t2.size()), 2);
+}
+
+TEST(World3dTracker, BelowTheLowScoreIsIgnored) {
+  // With the stage off (low_score = high_score), A's 0.6 detection leaves track 1 unmatched.
+  const Scene scene;
+  World3dOptions o;
+  o.min_hits = 1;
+  World3dTracker tracker(o);
+  tracker.update(scene.frame(0, 0.95, true, true), SE3());
+  tracker.fuse(SE3());
+  const std::vector<Track> t = tracker.update(scene.frame(1, 0.6, true, true), SE3());
+  ASSERT_EQ(static_cast<int>(t.size()), 2);
+  EXPECT_EQ(t[0].track_id, 1);
+  EXPECT_EQ(t[0].detection_index, -1);
+  EXPECT_EQ(t[1].detection_index, 1);
 }
 
 TEST(World3dTracker, ConfirmationAndErasure) {

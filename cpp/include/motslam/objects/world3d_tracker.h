@@ -11,7 +11,7 @@
 //      has one, its 3D filter (Box3dKalmanFilter); age, hit_streak and time_since_update as in
 //      SortTracker. Tracks whose predicted 2D box is not finite are erased.
 //   2. The detections split into high (score >= high_score) and low (low_score <= score <
-//      high_score); the caller passes none below low_score. A 3D box [x, y, z, h, w, l, ry]
+//      high_score); the others are ignored. A 3D box [x, y, z, h, w, l, ry]
 //      (camera frame, KITTI) is moved into the world by T_wc.
 //   3. Stage 1: high detections with a 3D box against tracks with a 3D state, Hungarian on
 //      1 - GIoU_3D (giou3d.h); pairs of other labels (class_aware), with centres more than
@@ -50,7 +50,8 @@ struct World3dOptions {
   double giou_threshold = -0.2;  ///< 3D pairs with GIoU below this are not matched
   double iou_threshold = 0.3;    ///< 2D pairs with IoU below this are not matched
   double high_score = 0.9;       ///< detections from this score start tracks
-  double low_score = 0.5;        ///< detections from this score (below high_score) extend them
+  /// Detections from this score (below high_score) extend tracks; >= high_score: no such stage.
+  double low_score = 0.9;
   double max_distance = 10.0;    ///< m: 3D pairs with centres further apart are not matched
   int max_age = 2;
   int min_hits = 3;
