@@ -375,7 +375,11 @@ TEST(SystemArchive, NamesWhatIsWrongWithAFile) {
     }
   }
   b = bytes;
-  b[12] ^= 0x01;  // the file size
+  // The file size, declared one byte short (one byte long reads as a truncated file).
+  std::uint64_t declared = 0;
+  std::memcpy(&declared, b.data() + 12, sizeof declared);
+  --declared;
+  std::memcpy(b.data() + 12, &declared, sizeof declared);
   EXPECT_NE(error_of(b).find("map.bin: corrupt"), std::string::npos) << error_of(b);
   b = bytes;
   b[bytes.size() - 1] ^= 0x01;  // the file's checksum: every section checks out
