@@ -235,3 +235,29 @@ def test_real_detection_files_of_sequence_0002(tmp_path: Path) -> None:
     fcos = PrecomputedFrontend(seq, detector_3d="fcos3d", depth=None, fcos3d_depth_scale=1 / 1.52)
     attached = sum(int(np.isfinite(fcos[t].detections.boxes3d[:, 0]).sum()) for t in range(frames))
     assert attached >= 1
+
+
+def test_keep_unmatched_3d_adds_the_pointrcnn_boxes_no_rrc_box_took(
+    replay: Sequence, tmp_path: Path
+) -> None:
+    root = tmp_path / "replay"
+    shutil.copytree(replay.root, root)
+    # A PointRCNN car in frame 0 that RRC missed: 2D box (10, 60)-(40, 80), logit 3.
+    with open(root / "detections" / "pointrcnn" / "Car.txt", "a") as f:
+        f.write("0,2,10.0,60.0,40.0,80.0,3.0,1.5,1.6,4.0,-6.0,1.5,25.0,0.5,0.0\n")
+    seq = Sequence(root)
+    plain = PrecomputedFrontend(seq, depth=None)[0].detections
+    kept = PrecomputedFrontend(seq, depth=None, keep_unmatched_3d=True)[0].detections
+    assert len(plain) == 4 and len(kept) == 5
+    np.testing.assert_array_equal(kept.boxes[:4], plain.boxes)
+    np.testing.assert_allclose(kept.boxes[4], [10.0, 60.0, 40.0, 80.0])
+    assert kept.scores[4] == pytest.approx(1.0 / (1.0 + np.exp(-3.0)))
+    assert kept.labels[4] == 1
+    np.testing.assert_allclose(
+        kept.boxes3d[4], [-6.0 + CAM2_OFFSET_X, 1.5, 25.0, 1.5, 1.6, 4.0, 0.5]
+    )
+    # frame 1 has no such box: nothing is added
+    one = PrecomputedFrontend(seq, depth=None, keep_unmatched_3d=True)[1].detections
+    assert len(one) == len(PrecomputedFrontend(seq, depth=None)[1].detections) == 3
+    with pytest.raises(ValueError, match="keep_unmatched_3d"):
+        PrecomputedFrontend(seq, detector_3d="fcos3d", keep_unmatched_3d=True)
