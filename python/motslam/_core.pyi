@@ -611,7 +611,7 @@ class World3dOptions:
         giou_threshold: typing.SupportsFloat | typing.SupportsIndex = -0.2,
         iou_threshold: typing.SupportsFloat | typing.SupportsIndex = 0.3,
         high_score: typing.SupportsFloat | typing.SupportsIndex = 0.9,
-        low_score: typing.SupportsFloat | typing.SupportsIndex = 0.5,
+        low_score: typing.SupportsFloat | typing.SupportsIndex = 0.9,
         max_distance: typing.SupportsFloat | typing.SupportsIndex = 10.0,
         max_age: typing.SupportsInt | typing.SupportsIndex = 2,
         min_hits: typing.SupportsInt | typing.SupportsIndex = 3,
