@@ -77,10 +77,17 @@ def _assert_same(a: Any, b: Any, where: str) -> None:
         assert type(a) is type(b) and a == b, f"{where}: {a!r} != {b!r}"
 
 
+#: Wall-clock measurements, not outputs: they differ between any two runs.
+NOT_OUTPUTS = {"timings"}
+
+
 def _assert_same_step(a: _core.StepResult, b: _core.StepResult, where: str) -> None:
     props = _properties(a)
     assert {"T_wc", "tracking_state", "num_tracked", "is_keyframe", "objects"} <= set(props)
     for name, value in props.items():
+        if name in NOT_OUTPUTS:
+            assert set(value) == set(getattr(b, name)), f"{where}.{name}"
+            continue
         _assert_same(value, getattr(b, name), f"{where}.{name}")
 
 
