@@ -6,6 +6,7 @@
 #include <string>
 
 #include "motslam/objects/hungarian.h"
+#include "track_lifecycle.h"
 
 namespace motslam {
 
@@ -89,12 +90,7 @@ std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd
   // 1. Predict; a track whose prediction is not a box any more is dropped.
   for (Entry& e : entries_) {
     e.filter.predict();
-    Track& t = e.track;
-    t.age += 1;
-    if (t.time_since_update > 0) t.hit_streak = 0;
-    t.time_since_update += 1;
-    t.detection_index = -1;
-    t.box = e.filter.box();
+    coast(e.track, e.filter.box());
   }
   entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
                                 [](const Entry& e) { return !e.track.box.allFinite(); }),
@@ -136,26 +132,13 @@ std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd
     if (det_matched[d]) continue;
     const Eigen::Vector4d db = boxes.row(d).transpose();
     Entry e{Track{}, BoxKalmanFilter(db), false};
-    e.track.track_id = next_id_++;
-    e.track.label = labels(d);
-    e.track.score = scores(d);
-    e.track.detection_index = d;
-    e.track.box = e.filter.box();
+    e.track = born_track(next_id_, d, labels(d), scores(d), e.filter.box());
     entries_.push_back(std::move(e));
   }
 
   // 5. Confirmation; 6. erase the long unseen.
-  for (Entry& e : entries_) {
-    Track& t = e.track;
-    t.confirmed = t.hit_streak >= config_.min_hits || frame_count_ <= config_.min_hits ||
-                  (config_.persistent_confirmation && e.was_confirmed);
-    e.was_confirmed = t.confirmed;
-  }
-  entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
-                                [&](const Entry& e) {
-                                  return e.track.time_since_update > config_.max_age;
-                                }),
-                 entries_.end());
+  confirm_and_erase(entries_, frame_count_, config_.min_hits, config_.max_age,
+                    config_.persistent_confirmation);
   return tracks();
 }
 

@@ -9,6 +9,7 @@
 #include "motslam/geometry/box3d.h"
 #include "motslam/objects/giou3d.h"
 #include "motslam/objects/hungarian.h"
+#include "track_lifecycle.h"
 
 namespace motslam {
 
@@ -152,12 +153,7 @@ std::vector<Track> World3dTracker::update(const World3dDetections& d, const SE3&
     e.filter.predict();
     if (e.filter3d) e.filter3d->predict();
     e.pending.reset();
-    Track& t = e.track;
-    t.age += 1;
-    if (t.time_since_update > 0) t.hit_streak = 0;
-    t.time_since_update += 1;
-    t.detection_index = -1;
-    t.box = e.filter.box();
+    coast(e.track, e.filter.box());
   }
   entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
                                 [](const Entry& e) { return !e.track.box.allFinite(); }),
@@ -252,26 +248,13 @@ std::vector<Track> World3dTracker::update(const World3dDetections& d, const SE3&
     Entry e{Track{}, BoxKalmanFilter(d.boxes.row(i).transpose()), std::nullopt, false,
             std::nullopt};
     if (has3d[i]) e.pending = d.boxes3d.row(i).transpose();
-    e.track.track_id = next_id_++;
-    e.track.label = d.labels(i);
-    e.track.score = d.scores(i);
-    e.track.detection_index = i;
-    e.track.box = e.filter.box();
+    e.track = born_track(next_id_, i, d.labels(i), d.scores(i), e.filter.box());
     entries_.push_back(std::move(e));
   }
 
   // 7. Confirmation; erase the long unseen.
-  for (Entry& e : entries_) {
-    Track& t = e.track;
-    t.confirmed = t.hit_streak >= options_.min_hits || frame_count_ <= options_.min_hits ||
-                  (options_.persistent_confirmation && e.was_confirmed);
-    e.was_confirmed = t.confirmed;
-  }
-  entries_.erase(std::remove_if(entries_.begin(), entries_.end(),
-                                [&](const Entry& e) {
-                                  return e.track.time_since_update > options_.max_age;
-                                }),
-                 entries_.end());
+  confirm_and_erase(entries_, frame_count_, options_.min_hits, options_.max_age,
+                    options_.persistent_confirmation);
   return tracks();
 }
 
