@@ -26,6 +26,16 @@ COLOURS = {
 }
 
 
+def _finish(fig: plt.Figure, path: str | os.PathLike[str], stamp: str) -> Path:
+    """Lay out, stamp, write as PNG and close a figure; its path."""
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _footer(fig, stamp)
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def _footer(fig: plt.Figure, stamp: str) -> None:
     fig.text(0.005, 0.005, stamp, fontsize=6, color="#555555", ha="left", va="bottom")
 
@@ -64,12 +74,7 @@ def bar_chart(
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7)
     ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _footer(fig, stamp)
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _finish(fig, path, stamp)
 
 
 def trajectory_panels(
@@ -94,9 +99,4 @@ def trajectory_panels(
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _footer(fig, stamp)
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _finish(fig, path, stamp)
