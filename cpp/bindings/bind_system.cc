@@ -262,7 +262,11 @@ py::tuple trajectory(const System& sys) {
 }
 
 py::array_t<double> map_points(const System& sys) {
-  const auto pts = sys.map_points();
+  std::vector<Eigen::Vector3d> pts;
+  {
+    py::gil_scoped_release release;  // waits for a step, and for the mapping thread
+    pts = sys.map_points();
+  }
   auto [a, view] = new_rows<3>({static_cast<py::ssize_t>(pts.size()), 3});
   for (size_t i = 0; i < pts.size(); ++i) view.row(static_cast<Eigen::Index>(i)) = pts[i];
   return a;
@@ -361,7 +365,19 @@ check() raises ValueError naming the first setting out of its range.)doc");
           },
           "motslam mode: 'sort2d' (default: SORT on the 2D boxes, the paper's) or 'world3d' "
           "(3D Kalman filter and 3D GIoU in the SLAM world frame, a low-score stage, 2D IoU "
-          "for detections without a 3D box).");
+          "for detections without a 3D box).")
+      .def_property(
+          "mapping", [](const Config& c) { return mapping_name(c.mapping); },
+          [](Config& c, const std::string& s) {
+            try {
+              c.mapping = mapping_from_name(s);
+            } catch (const std::invalid_argument& e) {
+              throw py::value_error(e.what());
+            }
+          },
+          "'inline' (default: a keyframe's local mapping runs inside its step, deterministic) "
+          "or 'thread' (on its own thread as ORB-SLAM3's LocalMapping: a step never waits for "
+          "a local BA, a newer keyframe interrupts a running one; results depend on timing).");
   // Every scalar setting from the one field table (config.h); the SORT settings are a struct
   // of their own (SortConfig, bound with the same table in bind_objects.cc).
   bool sort_bound = false;
@@ -478,8 +494,10 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
       });
 
   py::class_<System>(m, "System", R"doc(
-The SLAM engine (docs/design.md section 3). Synchronous and deterministic: a keyframe's local
-mapping runs inside the step that made it.)doc")
+The SLAM engine (docs/design.md section 3). With Config.mapping 'inline' (default) synchronous
+and deterministic: a keyframe's local mapping runs inside the step that made it. With 'thread'
+it runs on its own thread; trajectory(), map_points(), save() and the other readers wait for it
+to go idle, and deleting the System stops it (a running local BA is aborted).)doc")
       .def(py::init<const Config&>(), py::arg("config"))
       .def("step", &step, py::arg("image"), py::arg("depth") = py::none(),
            py::arg("timestamp") = 0.0, py::arg("boxes") = py::none(),
@@ -501,7 +519,7 @@ input, or a timestamp not greater than the last frame's (state unchanged).)doc")
            "(K,) int64 frame ids the keyframes were made from.")
       .def("last_mapping_stats",
            [](const System& s) {
-             const LocalMappingStats& st = s.last_mapping_stats();
+             const LocalMappingStats st = s.last_mapping_stats();
              py::dict d;
              d["local_keyframes"] = st.local_keyframes;
              d["fixed_keyframes"] = st.fixed_keyframes;
@@ -519,6 +537,10 @@ input, or a timestamp not greater than the last frame's (state unchanged).)doc")
              d["object_ba_points"] = st.object_ba_points;
              d["object_ba_observations"] = st.object_ba_observations;
              d["object_ba_outliers"] = st.object_ba_outliers;
+             d["aborted_bas"] = st.aborted_bas;
+             d["skipped_bas"] = st.skipped_bas;
+             d["discarded"] = st.discarded;
+             d["seconds"] = st.seconds;
              return d;
            },
            "What the last keyframe's local mapping did (counts, BA seconds).")
@@ -548,9 +570,31 @@ input, or a timestamp not greater than the last frame's (state unchanged).)doc")
           [](const System& s) { return s.last_timestamp(); },
           "Timestamp of the last frame stepped, or None before the first.")
       .def_property_readonly("config", &System::config)
-      .def_property_readonly("num_map_points", [](const System& s) { return s.map().num_points(); })
-      .def_property_readonly("num_keyframes",
-                             [](const System& s) { return s.map().num_keyframes(); });
+      .def("mapping_thread_stats",
+           [](const System& s) {
+             const MappingThreadStats st = s.mapping_thread_stats();
+             py::dict d;
+             d["keyframes"] = st.keyframes;
+             d["aborted_bas"] = st.aborted_bas;
+             d["skipped_bas"] = st.skipped_bas;
+             d["discarded"] = st.discarded;
+             d["max_queued"] = st.max_queued;
+             d["seconds"] = st.seconds;
+             return d;
+           },
+           "Config.mapping 'thread': totals of the mapping thread so far: keyframes processed, "
+           "local BAs stopped by a newer keyframe (aborted_bas), keyframes whose fusion, BA and "
+           "culling were skipped as newer ones waited (skipped_bas), keyframes dropped by a new "
+           "map (discarded), the most keyframes queued at once, and the wall time (s) of each "
+           "keyframe's local mapping. All zero inline.")
+      .def_property_readonly("num_map_points", [](const System& s) {
+        py::gil_scoped_release release;  // waits for the mapping thread to go idle
+        return s.num_map_points();
+      })
+      .def_property_readonly("num_keyframes", [](const System& s) {
+        py::gil_scoped_release release;
+        return s.num_keyframes();
+      });
 }
 
 }  // namespace motslam::bindings

@@ -36,6 +36,16 @@ Association association_from_name(const std::string& name) {
   throw std::invalid_argument("association: expected 'sort2d' or 'world3d', got '" + name + "'");
 }
 
+std::string mapping_name(Mapping mapping) {
+  return mapping == Mapping::kThread ? "thread" : "inline";
+}
+
+Mapping mapping_from_name(const std::string& name) {
+  if (name == "inline") return Mapping::kInline;
+  if (name == "thread") return Mapping::kThread;
+  throw std::invalid_argument("mapping: expected 'inline' or 'thread', got '" + name + "'");
+}
+
 std::string number_text(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";

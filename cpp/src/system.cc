@@ -57,7 +57,23 @@ System::System(const Config& config)
       mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
       sort_(config.sort),
       world3d_(world3d_options(config)),
-      static_objects_(static_object_options(config)) {}
+      static_objects_(static_object_options(config)) {
+  if (config_.mapping == Mapping::kThread) {
+    mapping_ = std::make_unique<MappingThread>(*mapper_, map_mutex_);
+  }
+}
+
+System::~System() {
+  // A running BA is aborted and the thread joined before the map it works on goes.
+  if (mapping_) mapping_->stop();
+}
+
+std::unique_lock<std::mutex> System::hold_steps() const {
+  std::unique_lock<std::mutex> lock(mutex_);
+  // No step runs now, so no keyframe is queued while the mapper drains the queue.
+  if (mapping_) mapping_->wait_idle();
+  return lock;
+}
 
 bool System::static_objects_on() const {
   return config_.mode == Mode::kMotslam && config_.object_states &&
@@ -264,7 +280,12 @@ StepResult System::step(const FrameInput& input) {
   std::vector<ObjectMeasurement> measurements;
   if (config_.mode == Mode::kMotslam) track_objects(input.detections, frame, out, measurements);
   ms.mot = clock.lap();
-  const TrackResult tr = tracker_->track(frame);
+  // From the camera tracking on, the step reads and writes the map and the objects: the map
+  // lock, which the mapping thread holds except during its solves (uncontended inline).
+  const std::lock_guard<std::mutex> map_lock(map_mutex_);
+  MapperStatus mapper_status;
+  if (mapping_) mapper_status = mapping_->status();
+  const TrackResult tr = tracker_->track(frame, mapping_ ? &mapper_status : nullptr);
   ms.tracking = clock.lap();
   // Objects are outputs (and inputs of the object BA): they follow the camera pose and never
   // touch the camera tracking.
@@ -281,7 +302,16 @@ StepResult System::step(const FrameInput& input) {
     }
   }
   ms.objects = clock.lap();
-  if (tr.new_keyframe) mapper_->process(tr.new_keyframe);
+  if (mapping_) {
+    // The mapper takes the keyframe once this step releases the map lock.
+    if (tr.new_keyframe) {
+      mapping_->insert(tr.new_keyframe);
+    } else if (tr.interrupt_mapper) {
+      mapping_->interrupt();
+    }
+  } else if (tr.new_keyframe) {
+    mapper_->process(tr.new_keyframe);
+  }
   ms.mapping = clock.lap();
   if (config_.mode == Mode::kMotslam && config_.association == Association::kWorld3d) {
     if (tr.state == TrackingState::kNewMap) world3d_.forget_world();
@@ -549,7 +579,7 @@ std::vector<int> System::label_detections(const Detections& d, const std::vector
 }
 
 std::vector<double> System::timestamps() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
+  const std::unique_lock<std::mutex> lock = hold_steps();
   std::vector<double> t;
   t.reserve(records_.size());
   for (const auto& r : records_) {
@@ -559,7 +589,7 @@ std::vector<double> System::timestamps() const {
 }
 
 std::vector<SE3> System::trajectory() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
+  const std::unique_lock<std::mutex> lock = hold_steps();
   std::vector<SE3> out;
   out.reserve(records_.size());
   for (const auto& r : records_) {
@@ -569,7 +599,7 @@ std::vector<SE3> System::trajectory() const {
 }
 
 std::vector<Eigen::Vector3d> System::map_points() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
+  const std::unique_lock<std::mutex> lock = hold_steps();
   std::vector<Eigen::Vector3d> out;
   out.reserve(map_->points().size());
   for (const auto& [id, mp] : map_->points()) out.push_back(mp->p_w());
@@ -577,14 +607,34 @@ std::vector<Eigen::Vector3d> System::map_points() const {
 }
 
 std::vector<long> System::keyframe_ids() const {
-  const std::lock_guard<std::mutex> lock(mutex_);
+  const std::unique_lock<std::mutex> lock = hold_steps();
   std::vector<long> out;
   for (const auto& [id, kf] : map_->keyframes()) out.push_back(id);
   return out;
 }
 
-std::vector<long> System::keyframe_frame_ids() const {
+int System::num_map_points() const {
+  const std::unique_lock<std::mutex> lock = hold_steps();
+  return map_->num_points();
+}
+
+int System::num_keyframes() const {
+  const std::unique_lock<std::mutex> lock = hold_steps();
+  return map_->num_keyframes();
+}
+
+LocalMappingStats System::last_mapping_stats() const {
+  if (mapping_) return mapping_->last_stats();
   const std::lock_guard<std::mutex> lock(mutex_);
+  return mapper_->last_stats();
+}
+
+MappingThreadStats System::mapping_thread_stats() const {
+  return mapping_ ? mapping_->stats() : MappingThreadStats();
+}
+
+std::vector<long> System::keyframe_frame_ids() const {
+  const std::unique_lock<std::mutex> lock = hold_steps();
   std::vector<long> out;
   for (const auto& [id, kf] : map_->keyframes()) out.push_back(kf->frame_id());
   return out;

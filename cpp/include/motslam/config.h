@@ -46,11 +46,23 @@ std::string association_name(Association association);
 /// Inverse of association_name; throws std::invalid_argument naming the accepted values.
 Association association_from_name(const std::string& name);
 
+/// Where a keyframe's local mapping runs. kInline (default): inside the step that made it, so
+/// runs are deterministic (the bit-for-bit tests use it). kThread: on its own thread
+/// (slam/mapping_thread.h), as ORB-SLAM3's LocalMapping, so a step never waits for a local BA;
+/// the result then depends on the timing of the two threads.
+enum class Mapping { kInline, kThread };
+
+/// "inline" | "thread".
+std::string mapping_name(Mapping mapping);
+/// Inverse of mapping_name; throws std::invalid_argument naming the accepted values.
+Mapping mapping_from_name(const std::string& name);
+
 struct Config {
   /// Pinhole camera of the input images (KITTI tracking's P2 by default).
   PinholeCamera camera{721.5377, 721.5377, 609.5593, 172.854, 1242, 375};
   OrbConfig orb;
   Mode mode = Mode::kMotslam;
+  Mapping mapping = Mapping::kInline;
   double fps = 10.0;
 
   // --- depth ---

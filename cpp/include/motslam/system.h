@@ -1,9 +1,15 @@
 #pragma once
 
 // The SLAM system behind motslam.System.step (docs/design.md section 3): a frame in, the camera
-// pose and tracking state out. Synchronous and deterministic: a keyframe's local mapping runs
-// inside the step that made it, single-threaded, so two runs on the same input give identical
-// outputs.
+// pose and tracking state out. With Config.mapping "inline" (default) it is synchronous and
+// deterministic: a keyframe's local mapping runs inside the step that made it, single-threaded,
+// so two runs on the same input give identical outputs. With "thread" the local mapping runs on
+// its own thread (slam/mapping_thread.h) and a step never waits for a local BA.
+//
+// Locks: mutex_ serialises the steps and the readers; map_mutex_ (the map lock) guards the Map,
+// the ObjectMap, the object tracker and the LocalMapper, and is held by a step from the camera
+// tracking to its end and by the mapping thread outside its Ceres solves. The order is mutex_,
+// then map_mutex_, then the mapping thread's queue lock.
 
 #include <memory>
 #include <mutex>
@@ -16,6 +22,7 @@
 
 #include "motslam/config.h"
 #include "motslam/slam/local_mapper.h"
+#include "motslam/slam/mapping_thread.h"
 #include "motslam/map/map.h"
 #include "motslam/map/object_map.h"
 #include "motslam/objects/object_tracker.h"
@@ -121,7 +128,9 @@ struct StepTimings {
   double mot = 0.0;         ///< kMotslam: the score filter, SORT and the keypoint labels
   double tracking = 0.0;    ///< the camera: initialisation or tracking, keyframe decision
   double objects = 0.0;     ///< kMotslam: object poses and points, output fusion, static objects
-  double mapping = 0.0;     ///< keyframes only: local mapping inline (local BA with the object BA)
+  /// Keyframes only: local mapping inline (local BA with the object BA); with the mapping
+  /// thread, the hand-over to its queue.
+  double mapping = 0.0;
   double total = 0.0;       ///< the whole step, from the lock to the result
 };
 
@@ -146,14 +155,23 @@ struct StepResult {
 
 class System {
  public:
-  /// Throws std::invalid_argument naming the setting when config.check() fails.
+  /// Throws std::invalid_argument naming the setting when config.check() fails. Starts the
+  /// mapping thread with Config.mapping "thread".
   explicit System(const Config& config);
+  /// Stops the mapping thread first (a running BA is aborted, queued keyframes dropped).
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
 
   /// Tracks one frame. Throws std::invalid_argument naming the field for an input that breaks
   /// check_frame_input or whose timestamp is not greater than the last frame's; the state is
   /// then unchanged. Calls from several threads are serialised (the bindings release the GIL).
+  /// With the mapping thread, a keyframe's pose (T_wc) is its tracking pose: its local BA
+  /// runs later, and reaches the trajectory through the frame records.
   StepResult step(const FrameInput& input);
 
+  /// The readers below wait for a running step and, with the mapping thread, for it to go
+  /// idle, so that they see every keyframe mapped.
   /// Per tracked frame so far (frames before the initialisation have none, as in ORB-SLAM; the
   /// reference frame of a monocular initialisation has the identity): timestamps and T_wc, the
   /// latter re-expressed through each frame's reference keyframe so that the local BA's
@@ -166,12 +184,18 @@ class System {
   std::vector<long> keyframe_ids() const;
   std::vector<long> keyframe_frame_ids() const;
 
+  int num_map_points() const;
+  int num_keyframes() const;
+
   const Config& config() const { return config_; }
+  /// The map and the dynamic objects with their foreground points (empty unless kMotslam with
+  /// Config.object_states). Read them under hold_steps() only: the mapping thread writes them.
   const Map& map() const { return *map_; }
-  /// The dynamic objects and their foreground points (empty unless kMotslam with
-  /// Config.object_states).
   const ObjectMap& object_map() const { return *object_map_; }
-  const LocalMappingStats& last_mapping_stats() const { return mapper_->last_stats(); }
+  /// What the last keyframe's local mapping did (the last one the mapping thread finished).
+  LocalMappingStats last_mapping_stats() const;
+  /// Totals of the mapping thread (all zero inline, where no thread runs).
+  MappingThreadStats mapping_thread_stats() const;
   /// The timestamp of the last frame stepped, if any.
   std::optional<double> last_timestamp() const;
 
@@ -181,11 +205,10 @@ class System {
   /// against the map loaded before it).
   void save(SystemPart part, ArchiveWriter& w, ArchiveSaveRefs& refs) const;
   void load(SystemPart part, ArchiveReader& r, const ArchiveLoadRefs& refs);
-  /// Waits for a running step; the next one waits until the lock is released. Do not call
-  /// the other public methods while holding it: they take it too.
-  [[nodiscard]] std::unique_lock<std::mutex> hold_steps() const {
-    return std::unique_lock<std::mutex>(mutex_);
-  }
+  /// Waits for a running step, and for the mapping thread to go idle; the next step waits
+  /// until the lock is released, so the state stands still meanwhile. Do not call the other
+  /// public methods while holding it: they take it too.
+  [[nodiscard]] std::unique_lock<std::mutex> hold_steps() const;
 
  private:
   /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
@@ -225,6 +248,8 @@ class System {
 
   Config config_;
   OrbExtractor extractor_;
+  // The map lock (see the top of the file); declared before what it guards and the thread.
+  mutable std::mutex map_mutex_;
   std::unique_ptr<Map> map_;
   std::unique_ptr<ObjectMap> object_map_;
   std::unique_ptr<Tracker> tracker_;
@@ -237,6 +262,9 @@ class System {
   StaticObjectClassifier static_objects_;
   long next_frame_id_ = 0;
   mutable std::mutex mutex_;  // one step at a time; readers wait for it
+  // Config.mapping "thread": runs mapper_ on its own thread. Last, so it stops (in ~System)
+  // before anything it uses is destroyed.
+  std::unique_ptr<MappingThread> mapping_;
 };
 
 }  // namespace motslam

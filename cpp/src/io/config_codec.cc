@@ -81,6 +81,13 @@ void write_config(ArchiveWriter& w, const Config& config) {
     association.s = association_name(config.association);
     entries.emplace_back("association", association);
   }
+  // The same for the mapping: an inline system's file is as before.
+  if (config.mapping != Mapping::kInline) {
+    ConfigValue mapping;
+    mapping.tag = kTagString;
+    mapping.s = mapping_name(config.mapping);
+    entries.emplace_back("mapping", mapping);
+  }
 
   w.size(entries.size());
   for (const auto& [name, v] : entries) {
@@ -175,6 +182,7 @@ Config read_config(ArchiveReader& r) {
     if (const ConfigValue* v = take("association", kTagString)) {
       config.association = association_from_name(v->s);
     }
+    if (const ConfigValue* v = take("mapping", kTagString)) config.mapping = mapping_from_name(v->s);
   } catch (const std::invalid_argument& e) {
     r.fail("config", e.what());
   }

@@ -19,12 +19,37 @@ namespace motslam {
 
 namespace {
 
+// The keypoint's measurement is copied at collect time, so that the solves and the chi-square
+// tests never read the map (thread mode runs them without the map lock).
 struct Observation {
   long kf_id;
   long point_id;
   int index;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+  double depth = 0.0;      // metres, for a stereo observation
+  double inv_sigma = 1.0;  // sqrt of the octave's information
+  bool stereo = false;     // ORB-SLAM's stereo residual: a depth and a virtual baseline
   double chi2 = 0.0;
   bool valid = true;
+};
+
+// Thread mode: stops a solve once a newer keyframe is queued. SOLVER_TERMINATE_SUCCESSFULLY
+// rather than SOLVER_ABORT: Ceres only accepts steps that lower the cost, so the iterate it
+// stops at is usable (USER_SUCCESS) and is written back, as ORB-SLAM keeps the result of a
+// g2o run cut by mbAbortBA.
+class AbortCallback : public ceres::IterationCallback {
+ public:
+  explicit AbortCallback(const std::atomic<bool>& abort) : abort_(abort) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (!abort_.load(std::memory_order_relaxed)) return ceres::SOLVER_CONTINUE;
+    fired_ = true;
+    return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+  }
+  bool fired() const { return fired_; }
+
+ private:
+  const std::atomic<bool>& abort_;
+  bool fired_ = false;
 };
 
 // One local BA: collect() gathers the problem from the map, bind() lays out the parameters,
@@ -44,18 +69,17 @@ class LocalBa {
   // points, then foreground points): Ceres orders the blocks of an elimination group by
   // address, so this keeps the solve independent of where the allocator puts them.
   void bind();
-  void solve(bool robust, int iterations);
+  // True when `abort` stopped it.
+  bool solve(bool robust, int iterations, const std::atomic<bool>* abort);
   // Marks the observations above their chi-square bound (or failing) as not valid.
   void classify();
-  void run(LocalBaResult& result);
+  void run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* sharing);
 
  private:
   double* pose_of(long kf_id) { return &pose_storage_[7 * pose_slot_.at(kf_id)]; }
   double* point_of(long pid) { return &point_storage_[3 * point_slot_.at(pid)]; }
   // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
-  bool is_stereo(const Observation& o) const {
-    return use_depth_ && map_.keyframe(o.kf_id)->frame().has_depth(o.index);
-  }
+  static bool is_stereo(const Observation& o) { return o.stereo; }
   ceres::CostFunction* cost_of(const Observation& o) const;
   // chi2 of an observation at the current parameters (infinity when behind the camera).
   double chi2_of(const Observation& o);
@@ -107,7 +131,13 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
   for (const auto& [pid, mp] : points_) {
     for (const auto& [kf_id, index] : mp->observations()) {
       if (!local_.count(kf_id) && !fixed_.count(kf_id)) continue;
-      obs_.push_back({kf_id, pid, index});
+      const Frame& f = map_.keyframe(kf_id)->frame();
+      Observation o{kf_id, pid, index};
+      o.uv = f.uv(index);
+      o.inv_sigma = std::sqrt(f.inv_sigma2(index));
+      o.stereo = use_depth_ && f.has_depth(index);
+      if (o.stereo) o.depth = f.depth(index);
+      obs_.push_back(o);
     }
   }
   // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
@@ -165,13 +195,10 @@ void LocalBa::bind() {
 }
 
 ceres::CostFunction* LocalBa::cost_of(const Observation& o) const {
-  const Frame& f = map_.keyframe(o.kf_id)->frame();
-  const double inv_sigma = std::sqrt(f.inv_sigma2(o.index));
-  if (use_depth_ && f.has_depth(o.index)) {
-    return DepthReprojectionError::Create(config_.camera, f.uv(o.index), f.depth(o.index), bf_,
-                                          inv_sigma);
+  if (o.stereo) {
+    return DepthReprojectionError::Create(config_.camera, o.uv, o.depth, bf_, o.inv_sigma);
   }
-  return ReprojectionError::Create(config_.camera, f.uv(o.index), inv_sigma);
+  return ReprojectionError::Create(config_.camera, o.uv, o.inv_sigma);
 }
 
 double LocalBa::chi2_of(const Observation& o) {
@@ -182,7 +209,7 @@ double LocalBa::chi2_of(const Observation& o) {
   return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
 }
 
-void LocalBa::solve(bool robust, int iterations) {
+bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort) {
   ceres::Problem::Options popts;
   popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(popts);
@@ -215,7 +242,7 @@ void LocalBa::solve(bool robust, int iterations) {
       ordering->AddElementToGroup(pose, 1);
     }
   }
-  if (problem.NumResidualBlocks() == 0) return;
+  if (problem.NumResidualBlocks() == 0) return false;
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_SCHUR;
   options.linear_solver_ordering = ordering;
@@ -223,8 +250,14 @@ void LocalBa::solve(bool robust, int iterations) {
   options.num_threads = 1;
   options.logging_type = ceres::SILENT;
   options.minimizer_progress_to_stdout = false;
+  std::optional<AbortCallback> callback;
+  if (abort) {
+    callback.emplace(*abort);
+    options.callbacks.push_back(&*callback);
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
+  return callback && callback->fired();
 }
 
 void LocalBa::classify() {
@@ -234,25 +267,43 @@ void LocalBa::classify() {
   }
 }
 
-void LocalBa::run(LocalBaResult& result) {
+void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* sharing) {
   bind();
   // Observations already failing (a point behind a camera) would stop Ceres' first step
   // (ObjectBundleAdjustment::bind did the same for the foreground ones).
   for (auto& o : obs_) o.valid = std::isfinite(chi2_of(o));
-  solve(true, config_.ba_iterations_robust);
+  const std::atomic<bool>* abort = sharing ? sharing->abort : nullptr;
+  std::unique_lock<std::mutex>* lock = sharing ? sharing->map_lock : nullptr;
+  if (lock) lock->unlock();
+  // From here to the lock below only the copies are read (Observation, the storages).
+  result.aborted = solve(true, config_.ba_iterations_robust, abort);
   classify();
   if (fg_) fg_->classify(false);
-  solve(false, config_.ba_iterations_refine);
+  // ORB-SLAM skips its second round when the BA was stopped, or a keyframe waits.
+  if (!result.aborted && !(abort && abort->load())) {
+    result.aborted = solve(false, config_.ba_iterations_refine, abort);
+  } else {
+    result.aborted = true;
+  }
   for (auto& o : obs_) o.valid = true;
   classify();
   if (fg_) fg_->classify(true);
+  if (lock) {
+    lock->lock();
+    // The tracking thread adds keyframes and points meanwhile, and erases nothing, unless it
+    // started a new map (Map::reset): then the result belongs to no map any more.
+    if (map_.keyframe(kf.id()).get() != &kf) {
+      result.discarded = true;
+      return;
+    }
+  }
 
   // Write back, then drop the observations that stayed outliers.
   for (const auto& [id, k] : local_) {
     if (!constant_.count(id)) k->set_T_cw(SE3Manifold::from_params(pose_of(id)));
   }
   for (const auto& [pid, mp] : points_) {
-    mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(point_of(pid)));
+    if (!mp->bad()) mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(point_of(pid)));
   }
   for (const auto& o : obs_) {
     if (o.valid) continue;
@@ -276,11 +327,11 @@ void LocalBa::run(LocalBaResult& result) {
 
 std::optional<LocalBaResult> local_bundle_adjustment(
     const Config& config, Map& map, ObjectMap* objects, const KeyFrame& kf,
-    const std::map<long, std::shared_ptr<KeyFrame>>& window) {
+    const std::map<long, std::shared_ptr<KeyFrame>>& window, const MapSharing* sharing) {
   if (!window.count(kf.id())) return std::nullopt;
   LocalBaResult result;
   LocalBa ba(config, map, objects);
-  if (ba.collect(kf, window, result)) ba.run(result);
+  if (ba.collect(kf, window, result)) ba.run(kf, result, sharing);
   return result;
 }
 

@@ -192,6 +192,9 @@ void ObjectBundleAdjustment::collect(const KeyFrame& kf) {
         o.point = point;
         o.kf_id = kf_id;
         o.index = index;
+        const Frame& f = map_.keyframe(kf_id)->frame();
+        o.uv = f.uv(index);
+        o.inv_sigma = std::sqrt(f.inv_sigma2(index));
         observations_.push_back(o);
       }
     }
@@ -232,9 +235,7 @@ void ObjectBundleAdjustment::bind(double* pose_storage, double* point_storage,
 }
 
 ceres::CostFunction* ObjectBundleAdjustment::cost_of(const Observation& o) const {
-  const Frame& f = map_.keyframe(o.kf_id)->frame();
-  return ObjectReprojectionError::Create(config_.camera, f.uv(o.index),
-                                         std::sqrt(f.inv_sigma2(o.index)));
+  return ObjectReprojectionError::Create(config_.camera, o.uv, o.inv_sigma);
 }
 
 double ObjectBundleAdjustment::chi2_of(const Observation& o) const {
@@ -304,20 +305,25 @@ void ObjectBundleAdjustment::classify(bool reset) {
 
 void ObjectBundleAdjustment::finish() {
   for (const auto& b : poses_) {
-    ObjectState& object = *objects_.find(b.track_id);
+    ObjectState* object = objects_.find(b.track_id);
+    if (!object) continue;  // erased by the object tracker during a threaded solve
     SE3 T = SE3Manifold::from_params(b.params);
     // The mapper has written the camera poses back before.
     if (b.held) T = map_.keyframe(b.kf_id)->T_cw().inverse() * T;
-    object.keyframe_poses[b.kf_id] = T;
+    object->keyframe_poses[b.kf_id] = T;
   }
   for (const auto& p : points_) {
-    objects_.find(p.track_id)->points.at(p.point_id)->p_o =
-        Eigen::Map<const Eigen::Vector3d>(p.params);
+    ObjectState* object = objects_.find(p.track_id);
+    if (!object) continue;
+    const auto it = object->points.find(p.point_id);
+    if (it != object->points.end()) it->second->p_o = Eigen::Map<const Eigen::Vector3d>(p.params);
   }
   for (const auto& o : observations_) {
     if (o.valid) continue;
     const PointBlock& p = points_[o.point];
-    ObjectState& object = *objects_.find(p.track_id);
+    ObjectState* found = objects_.find(p.track_id);
+    if (!found) continue;
+    ObjectState& object = *found;
     const auto it = object.points.find(p.point_id);
     if (it == object.points.end()) continue;
     const std::shared_ptr<ObjectPoint> point = it->second;
@@ -325,7 +331,9 @@ void ObjectBundleAdjustment::finish() {
     if (point->observations.empty()) objects_.erase_point(point);
   }
   for (int track_id : object_ids_) {
-    ObjectState& object = *objects_.find(track_id);
+    ObjectState* found = objects_.find(track_id);
+    if (!found) continue;
+    ObjectState& object = *found;
     // Held pose: the gauge was arbitrary during the solve; with the detection prior it is not.
     bool any_held = false, has_kf = false;
     for (const auto& b : poses_) {

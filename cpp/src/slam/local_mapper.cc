@@ -28,15 +28,32 @@ LocalMapper::LocalMapper(const Config& config, Map& map, ObjectMap* objects)
   config.check();  // max_keyframes must leave the local BA's window alone
 }
 
-void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {
+void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf, const MapSharing* sharing) {
+  const auto t0 = std::chrono::steady_clock::now();
   stats_ = LocalMappingStats();
+  auto done = [&] {
+    stats_.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto in_map = [&] { return map_.keyframe(kf->id()) == kf; };
+  if (sharing && !in_map()) {
+    stats_.discarded = 1;
+    return done();
+  }
   process_new_keyframe(*kf);
   cull_recent_points(*kf);
   if (config_.mode != Mode::kRgbd) create_new_points(*kf);
-  if (config_.fuse_points) search_in_neighbours(*kf);
-  local_bundle_adjustment(*kf);
-  cull_keyframes(*kf);
+  const bool waiting = sharing && sharing->queued && sharing->queued->load() > 0;
+  if (waiting) {
+    stats_.skipped_bas = 1;
+  } else {
+    if (config_.fuse_points) search_in_neighbours(*kf);
+    local_bundle_adjustment(*kf, sharing);
+    if (stats_.discarded) return done();
+    cull_keyframes(*kf);
+  }
   bound_keyframes(*kf);
+  done();
 }
 
 void LocalMapper::process_new_keyframe(KeyFrame& kf) {
@@ -238,11 +255,13 @@ void LocalMapper::search_in_neighbours(KeyFrame& kf) {
   map_.update_covisibility(kf);
 }
 
-void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
+void LocalMapper::local_bundle_adjustment(KeyFrame& kf, const MapSharing* sharing) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::optional<LocalBaResult> r =
-      motslam::local_bundle_adjustment(config_, map_, objects_, kf, local_window(kf));
+      motslam::local_bundle_adjustment(config_, map_, objects_, kf, local_window(kf), sharing);
   if (!r) return;
+  stats_.aborted_bas = r->aborted ? 1 : 0;
+  stats_.discarded = r->discarded ? 1 : 0;
   stats_.local_keyframes = r->local_keyframes;
   stats_.fixed_keyframes = r->fixed_keyframes;
   stats_.dropped_fixed_keyframes = r->dropped_fixed_keyframes;

@@ -8,6 +8,7 @@
 #include "motslam/features/orb_matcher.h"
 #include "motslam/map/map_point.h"
 #include "motslam/slam/local_mapper.h"
+#include "motslam/slam/mapping_thread.h"
 #include "motslam/slam/projection_search.h"
 #include "motslam/slam/two_view_initializer.h"
 
@@ -37,7 +38,7 @@ std::optional<SE3> Tracker::predicted_T_cw() const {
   return has_velocity_ ? velocity_ * last_frame_->T_cw() : last_frame_->T_cw();
 }
 
-TrackResult Tracker::track(Frame& frame) {
+TrackResult Tracker::track(Frame& frame, const MapperStatus* mapper) {
   if (state_ == TrackingState::kInitializing || reinitializing_) return track_initializing(frame);
   TrackResult result;
 
@@ -122,7 +123,9 @@ TrackResult Tracker::track(Frame& frame) {
   has_velocity_ = true;
   lost_frames_ = 0;
   last_inliers_ = background_inliers(frame);
-  if (need_keyframe(frame)) result.new_keyframe = create_keyframe(frame);
+  if (need_keyframe(frame, mapper, &result.interrupt_mapper)) {
+    result.new_keyframe = create_keyframe(frame);
+  }
   result.num_tracked = inliers_;
   last_frame_ = frame;
   return result;
@@ -508,7 +511,8 @@ void Tracker::commit_counters(const Frame& frame) {
   }
 }
 
-bool Tracker::need_keyframe(const Frame& frame) const {
+bool Tracker::need_keyframe(const Frame& frame, const MapperStatus* mapper,
+                            bool* interrupt) const {
   if (!reference_kf_) return true;
   const int n_kfs = map_.num_keyframes();
   // ORB-SLAM counts a depth observation twice (nMinObs 3 = two keyframes); we count keyframes,
@@ -535,17 +539,22 @@ bool Tracker::need_keyframe(const Frame& frame) const {
   double ratio = uses_depth() ? config_.keyframe_ratio : config_.keyframe_ratio_mono;
   if (n_kfs < 2) ratio = 0.4;
   const long max_frames = std::max(1L, std::lround(config_.fps));
-  // The local mapper is synchronous and so always idle: ORB-SLAM's c1b ("mapper idle and
-  // mMinFrames passed") becomes a least number of frames between keyframes.
+  // An inline mapper is always idle: ORB-SLAM's c1b ("mapper idle and mMinFrames passed")
+  // becomes a least number of frames between keyframes; a mapping thread must be idle too.
+  const bool mapper_idle = !mapper || mapper->idle;
   const int min_frames = uses_depth() ? config_.keyframe_min_frames : config_.keyframe_min_frames_mono;
   const bool c1a = frame.id() >= last_keyframe_frame_id_ + max_frames;
-  const bool c1b = frame.id() >= last_keyframe_frame_id_ + min_frames;
+  const bool c1b = frame.id() >= last_keyframe_frame_id_ + min_frames && mapper_idle;
   // ORB-SLAM's c1c (tracking weak) with depth; monocular frames keep the keyframe spacing
   // only while they track at least keyframe_urgent_ratio of the reference keyframe's points.
   const bool c1c = uses_depth() ? (inliers_ < 0.25 * ref_matches || need_close)
                                 : inliers_ < config_.keyframe_urgent_ratio_mono * ref_matches;
   const bool c2 = (inliers_ < ratio * ref_matches || need_close) && inliers_ > 15;
-  return (c1a || c1b || c1c) && c2;
+  if (!((c1a || c1b || c1c) && c2)) return false;
+  if (mapper_idle) return true;
+  // ORB-SLAM: interrupt the BA; with depth queue up to 3 keyframes, monocular waits.
+  *interrupt = true;
+  return uses_depth() && mapper->queued < MappingThread::kQueueCapacity;
 }
 
 std::shared_ptr<KeyFrame> Tracker::create_keyframe(Frame& frame) {

@@ -20,6 +20,7 @@
 #include "motslam/map/archive_refs.h"
 #include "motslam/system.h"
 #include "motslam/io/system_archive.h"
+#include "test_sliding_plane.h"
 
 namespace motslam {
 namespace {
@@ -181,42 +182,9 @@ TEST(Archive, RefusesCountsThatCannotFit) {
 
 // --- System ---
 
-constexpr int kWidth = 320, kHeight = 240;
-constexpr float kDepth = 6.0f;
+Config small_config(Mode mode) { return testing::sliding_config(mode); }
 
-Config small_config(Mode mode) {
-  Config c;
-  c.camera = PinholeCamera(300.0, 300.0, 159.5, 119.5, kWidth, kHeight);
-  c.orb.n_features = 600;
-  c.mode = mode;
-  c.init_min_depth_features = 150;
-  return c;
-}
-
-const cv::Mat& texture() {
-  static const cv::Mat t = [] {
-    cv::Mat noise(kHeight + 200, kWidth + 8 * 24, CV_8UC1);
-    cv::RNG rng(11);
-    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
-    cv::Mat image;
-    cv::GaussianBlur(noise, image, cv::Size(5, 5), 1.5);
-    return image;
-  }();
-  return t;
-}
-
-// A fronto-parallel textured plane at kDepth, the camera sliding 8 px (16 cm) right per frame.
-FrameInput frame_input(int k) {
-  FrameInput in;
-  in.image = texture()(cv::Rect(8 * k, 100, kWidth, kHeight)).clone();
-  in.depth = cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(kDepth));
-  in.timestamp = 0.1 * k;
-  in.detections.boxes.resize(0, 4);
-  in.detections.scores.resize(0);
-  in.detections.labels.resize(0);
-  in.detections.boxes3d.resize(0, 7);
-  return in;
-}
+FrameInput frame_input(int k) { return testing::sliding_frame(k); }
 
 // One section of a version-3 file (system_archive.h), where its frame and content begin.
 struct Section {
@@ -323,7 +291,7 @@ TEST(SystemArchive, ConfigRoundTripsByName) {
   EXPECT_FALSE(d.sort.class_aware);
   EXPECT_FALSE(d.object_ba);
   EXPECT_EQ(d.max_fixed_keyframes_ba, 7);
-  EXPECT_EQ(d.camera.width(), kWidth);
+  EXPECT_EQ(d.camera.width(), testing::kSlidingWidth);
   EXPECT_EQ(d.camera.cx(), 159.5);
   EXPECT_EQ(d.orb.n_features, 600);
   // Writing the read config again gives the same bytes.

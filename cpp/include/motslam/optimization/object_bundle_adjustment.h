@@ -130,7 +130,8 @@ class ObjectBundleAdjustment {
   /// After the camera poses are written back to the map: writes the object poses and points
   /// back to the object map, erases the observations left not
   /// valid (and points left with none), takes the gauge step, and sets the current pose of an
-  /// object whose current frame is kf's to its optimised keyframe pose.
+  /// object whose current frame is kf's to its optimised keyframe pose. Objects and points the
+  /// object tracker erased during the solve (thread mode) are left out.
   void finish();
 
   const ObjectBaStats& stats() const { return stats_; }
@@ -149,11 +150,15 @@ class ObjectBundleAdjustment {
     long point_id;
     double* params = nullptr;
   };
+  /// The keypoint's measurement is copied by collect, so that add_residuals and classify read
+  /// no map (thread mode runs them without the map lock: local_bundle_adjustment.h).
   struct Observation {
     int pose;   ///< index into poses_
     int point;  ///< index into points_
     long kf_id;
     int index;  ///< keypoint index in the keyframe
+    Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+    double inv_sigma = 1.0;
     double* camera = nullptr;
     bool valid = true;
   };

@@ -1,6 +1,7 @@
 #pragma once
 
-// Local mapping (ORB-SLAM's LocalMapping), run synchronously on each new keyframe: its
+// Local mapping (ORB-SLAM's LocalMapping), run on each new keyframe, inside the step that made
+// it (Config.mapping "inline") or on the mapping thread (slam/mapping_thread.h): its
 // observations and the covisibility graph are updated, recent points culled, new background
 // points triangulated with the best covisible keyframes (kMotslam and kMono; kRgbd makes every
 // point from depth), a local bundle adjustment in Ceres refines the window, redundant
@@ -14,6 +15,7 @@
 #include "motslam/map/keyframe.h"
 #include "motslam/map/map.h"
 #include "motslam/map/object_map.h"
+#include "motslam/optimization/local_bundle_adjustment.h"
 
 namespace motslam {
 
@@ -41,6 +43,11 @@ struct LocalMappingStats {
   int object_ba_points = 0;        ///< foreground points optimised
   int object_ba_observations = 0;  ///< foreground observations (e_fg residuals)
   int object_ba_outliers = 0;      ///< foreground observations erased after the BA
+  // Thread mode only (zero inline):
+  int aborted_bas = 0;  ///< 1: a newer keyframe stopped the local BA (ORB-SLAM's mbAbortBA)
+  int skipped_bas = 0;  ///< 1: a newer keyframe waited, so fusion, BA and culling were skipped
+  int discarded = 0;    ///< 1: the keyframe left the map (a new map) before it was done
+  double seconds = 0.0;  ///< wall time of the whole process() call
 
   /// Archive (io/system_archive.h; local_mapper_archive.cc).
   void save(ArchiveWriter& w) const;
@@ -56,7 +63,13 @@ class LocalMapper {
   LocalMapper(const Config& config, Map& map, ObjectMap* objects = nullptr);
 
   /// Integrates keyframe `kf` (already in the map) and refines its neighbourhood.
-  void process(const std::shared_ptr<KeyFrame>& kf);
+  ///
+  /// With `sharing` (thread mode, called with sharing->map_lock held): the Ceres solves run
+  /// without the lock (local_bundle_adjustment.h); while keyframes wait in the queue
+  /// (sharing->queued > 0), point fusion, the local BA and keyframe culling are skipped, as
+  /// ORB-SLAM's LocalMapping::Run does, so the mapper catches up; a keyframe no longer in the
+  /// map (the tracker started a new map) is dropped.
+  void process(const std::shared_ptr<KeyFrame>& kf, const MapSharing* sharing = nullptr);
 
   const LocalMappingStats& last_stats() const { return stats_; }
 
@@ -71,7 +84,7 @@ class LocalMapper {
   /// after. With an object map (see the constructor) the same Ceres problem also holds the
   /// foreground part of the object local BA: e_fg over the objects kf observes, in the object
   /// co-visible keyframes (F'). Its counts go to last_stats().
-  void local_bundle_adjustment(KeyFrame& kf);
+  void local_bundle_adjustment(KeyFrame& kf, const MapSharing* sharing = nullptr);
 
  private:
   void process_new_keyframe(KeyFrame& kf);

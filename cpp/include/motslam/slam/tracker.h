@@ -40,6 +40,13 @@ enum class TrackingState { kInitializing, kOk, kLost, kRelocalized, kNewMap };
 /// "initializing" | "ok" | "lost" | "relocalized" | "new_map".
 std::string tracking_state_name(TrackingState state);
 
+/// What the keyframe decision needs to know of a mapper on its own thread (Config.mapping
+/// "thread", slam/mapping_thread.h): ORB-SLAM's AcceptKeyFrames and KeyframesInQueue.
+struct MapperStatus {
+  bool idle = true;  ///< nothing queued and no keyframe being processed
+  int queued = 0;    ///< keyframes waiting
+};
+
 struct TrackResult {
   TrackingState state = TrackingState::kInitializing;
   /// Inlier map points of the frame after tracking.
@@ -51,6 +58,9 @@ struct TrackResult {
   std::shared_ptr<KeyFrame> initial_keyframe;
   /// The motion-model solution failed the prior check and a prior-free one replaced it.
   bool prior_rejected = false;
+  /// Thread mode: the frame wanted to be a keyframe while the mapper was busy, so its running
+  /// BA should stop (ORB-SLAM's InterruptBA), whether or not the keyframe was made.
+  bool interrupt_mapper = false;
 };
 
 class ArchiveLoadRefs;
@@ -69,7 +79,9 @@ class Tracker {
   /// each followed by the local-map search. A failed frame is reported lost with the
   /// constant-velocity prediction; after Config.relocalization_max_frames such frames a new map
   /// starts (see TrackingState). Never throws for content (blank, repeated or unrelated images).
-  TrackResult track(Frame& frame);
+  /// `mapper`: the mapping thread's status (thread mode), which the keyframe decision obeys as
+  /// ORB-SLAM's NeedNewKeyFrame; null when the mapper runs inline (always idle).
+  TrackResult track(Frame& frame, const MapperStatus* mapper = nullptr);
 
   TrackingState state() const { return state_; }
   /// The constant-velocity prediction of the next frame's T_cw (the last frame's pose when no
@@ -119,7 +131,11 @@ class Tracker {
   /// The local-map search: the frame's points and the local points found in view become
   /// visible_points_ (committed by commit_counters).
   int search_local_points(Frame& frame);
-  bool need_keyframe(const Frame& frame) const;
+  /// ORB-SLAM's NeedNewKeyFrame. With a busy `mapper` (thread mode) the least spacing rule
+  /// (c1b) does not apply, and a keyframe that is still needed asks for the running BA to stop
+  /// (`interrupt`) and is made only with depth and fewer than MappingThread::kQueueCapacity
+  /// keyframes queued (a monocular one waits).
+  bool need_keyframe(const Frame& frame, const MapperStatus* mapper, bool* interrupt) const;
   std::shared_ptr<KeyFrame> create_keyframe(Frame& frame);
   /// A lost frame: after enough of them, a new map (TrackingState::kNewMap).
   void handle_lost(Frame& frame, const SE3& predicted, TrackResult& result);
