@@ -3,7 +3,7 @@
 Usage:
     .venv/bin/python benchmarks/bench_realtime.py [--urban-frames 120] [--seed 0]
         [--replay DIR | --kitti-root ../shared/data/kitti_tracking_train --kitti-seq 0005]
-        [--replay-frames 150] [--mode motslam] [--cv-threads 1]
+        [--replay-frames 150] [--mode motslam] [--mapping inline thread] [--cv-threads 1]
 
 Inputs, at the size they are rendered (KITTI's 1242x375 by default): the synthetic ``urban``
 scenario with the oracle front-end, and a replay of a real KITTI tracking sequence with the
@@ -13,9 +13,12 @@ OpenCV's ``ORB_create(nfeatures=2000).detectAndCompute`` on its grey image is ti
 before the step, so both see the same machine load; the machine is shared and noisy, so the
 figures are ratios to the median OpenCV ORB time of the same run.
 
-Prints, per input: the step's median, p95 and mean as multiples of the ORB median; the same
-for frames that made no keyframe; mapping per keyframe (``StepResult.timings['mapping']``:
-local mapping with the local BA and the object BA); and the median milliseconds of each stage.
+Prints, per input and mapping (``Config.mapping``, each given one run back to back on the same
+frames): the step's median, p95 and mean as multiples of the ORB median; the same for frames
+that made no keyframe; mapping per keyframe (local mapping with the local BA and the object BA:
+``StepResult.timings['mapping']`` inline, the mapping thread's own wall time per keyframe with
+``thread``, where the step only hands the keyframe over); and the median milliseconds of each
+stage. With ``thread`` the wall time of the whole run includes waiting for the mapper to finish.
 """
 
 from __future__ import annotations
@@ -39,10 +42,11 @@ from motslam.step_timings import STAGES, StepTimingLog
 from motslam.system import System
 
 
-def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str) -> None:
+def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mapping: str) -> None:
     """Step every input after timing OpenCV's ORB on its image; print the ratios."""
     orb = cv2.ORB_create(nfeatures=2000)
-    system = System(_core.Config(camera=seq.camera, mode=mode))
+    system = System(_core.Config(camera=seq.camera, mode=mode, mapping=mapping))
+    run_start = time.perf_counter()
     log = StepTimingLog()
     orb_ms: list[float] = []
     step_ms: list[float] = []
@@ -55,12 +59,27 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str) -> No
         result = system.step(frame)
         step_ms.append(1e3 * (time.perf_counter() - t0))
         log.add(i, result)
+    _ = system.num_keyframes  # waits for the mapping thread to go idle
+    run_s = time.perf_counter() - run_start
     floor = float(np.median(orb_ms))
     steps = np.asarray(step_ms)
     keyframe = np.asarray([r["keyframe"] for r in log.rows])
-    mapping = log.column("mapping", keyframes=True)
+    thread = system._engine.mapping_thread_stats()
+    if mapping == "thread":
+        per_keyframe = 1e3 * np.asarray(thread["seconds"], np.float64)
+    else:
+        per_keyframe = log.column("mapping", keyframes=True)
     w, h = seq.image_size
-    print(f"\n## {name}: {len(inputs)} frames at {w}x{h}, {mode} mode, {keyframe.sum()} keyframes")
+    print(
+        f"\n## {name}: {len(inputs)} frames at {w}x{h}, {mode} mode, mapping {mapping}, "
+        f"{keyframe.sum()} keyframes"
+    )
+    if mapping == "thread":
+        print(
+            f"mapping thread: {thread['keyframes']} keyframes, {thread['aborted_bas']} BAs "
+            f"aborted, {thread['skipped_bas']} skipped, at most {thread['max_queued']} queued"
+        )
+    print(f"whole run {run_s:.2f} s ({len(inputs) / run_s:.1f} frames/s, ORB timing included)")
     print(f"OpenCV ORB (2000 features) median {floor:.2f} ms, p95 {np.percentile(orb_ms, 95):.2f}")
     print("| figure | ms | x OpenCV ORB median |")
     print("|---|---|---|")
@@ -71,9 +90,9 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str) -> No
     ]
     if (~keyframe).any():
         rows.append(("step median, no keyframe", float(np.median(steps[~keyframe]))))
-    if mapping.size:
-        rows.append(("mapping per keyframe, median", float(np.median(mapping))))
-        rows.append(("mapping per keyframe, p95", float(np.percentile(mapping, 95))))
+    if per_keyframe.size:
+        rows.append(("mapping per keyframe, median", float(np.median(per_keyframe))))
+        rows.append(("mapping per keyframe, p95", float(np.percentile(per_keyframe, 95))))
     for label, value in rows:
         print(f"| {label} | {value:.2f} | {value / floor:.2f} |")
     print("stage medians (ms): " + ", ".join(f"{s} {np.median(log.column(s)):.2f}" for s in STAGES))
@@ -91,6 +110,13 @@ def main() -> None:
     parser.add_argument("--kitti-seq", default="0005")
     parser.add_argument("--replay-frames", type=int, default=150)
     parser.add_argument("--mode", default="motslam", choices=["motslam", "rgbd", "mono"])
+    parser.add_argument(
+        "--mapping",
+        nargs="+",
+        default=["inline", "thread"],
+        choices=["inline", "thread"],
+        help="Config.mapping of the runs, one after the other on each input",
+    )
     parser.add_argument(
         "--cv-threads", type=int, default=1, help="OpenCV's threads (1: as the engine's ORB)"
     )
@@ -115,7 +141,8 @@ def main() -> None:
             seq = Sequence(root)
             frontend = OracleFrontend(seq, seed=args.seed)
             inputs = [frontend[i] for i in range(len(seq))]
-            measure(f"urban seed {args.seed}, oracle", seq, inputs, args.mode)
+            for mapping in args.mapping:
+                measure(f"urban seed {args.seed}, oracle", seq, inputs, args.mode, mapping)
         replay = args.replay
         if replay is None and args.kitti_root is not None:
             replay = generate(
@@ -130,7 +157,8 @@ def main() -> None:
             frontend = PrecomputedFrontend(seq)
             n = min(args.replay_frames, len(seq))
             inputs = [frontend[i] for i in range(n)]
-            measure(f"replay {Path(replay).name}, precomputed", seq, inputs, args.mode)
+            for mapping in args.mapping:
+                measure(f"replay {Path(replay).name}, precomputed", seq, inputs, args.mode, mapping)
 
 
 if __name__ == "__main__":

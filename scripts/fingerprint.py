@@ -81,7 +81,14 @@ def run(frames: list[FrameInput], camera: _core.PinholeCamera, mode: str, **cfg:
     _digest(h, times)
     _digest(h, poses)
     _digest(h, system.map_points())
-    stats = {k: v for k, v in system.last_mapping_stats().items() if "seconds" not in k}
+    # Times left out, and the mapping thread's counters (zero inline), so that the hashes of an
+    # inline run compare with those of builds before Config.mapping.
+    thread_only = ("aborted_bas", "skipped_bas", "discarded")
+    stats = {
+        k: v
+        for k, v in system.last_mapping_stats().items()
+        if "seconds" not in k and k not in thread_only
+    }
     h.update(json.dumps(stats, sort_keys=True).encode())
     return h.hexdigest()[:16]
 

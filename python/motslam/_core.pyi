@@ -855,6 +855,13 @@ class Config:
     @local_search_radius.setter
     def local_search_radius(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def mapping(self) -> str:
+        """
+        'inline' (default: a keyframe's local mapping runs inside its step, deterministic) or 'thread' (on its own thread as ORB-SLAM3's LocalMapping: a step never waits for a local BA, a newer keyframe interrupts a running one; results depend on timing).
+        """
+    @mapping.setter
+    def mapping(self, arg1: str) -> None: ...
+    @property
     def mask_margin_px(self) -> int:
         """
         Dilation (px) of masks (or boxes) when labelling keypoints.
@@ -1455,8 +1462,10 @@ class StepResult:
 
 class System:
     """
-    The SLAM engine (docs/design.md section 3). Synchronous and deterministic: a keyframe's local
-    mapping runs inside the step that made it.
+    The SLAM engine (docs/design.md section 3). With Config.mapping 'inline' (default) synchronous
+    and deterministic: a keyframe's local mapping runs inside the step that made it. With 'thread'
+    it runs on its own thread; trajectory(), map_points(), save() and the other readers wait for it
+    to go idle, and deleting the System stops it (a running local BA is aborted).
     """
     @staticmethod
     def load(path: str) -> System:
@@ -1483,6 +1492,10 @@ class System:
     def map_points(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         (M, 3) world positions of the map points.
+        """
+    def mapping_thread_stats(self) -> dict:
+        """
+        Config.mapping 'thread': totals of the mapping thread so far: keyframes processed, local BAs stopped by a newer keyframe (aborted_bas), keyframes whose fusion, BA and culling were skipped as newer ones waited (skipped_bas), keyframes dropped by a new map (discarded), the most keyframes queued at once, and the wall time (s) of each keyframe's local mapping. All zero inline.
         """
     def save(self, path: str) -> None:
         """

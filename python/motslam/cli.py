@@ -368,6 +368,14 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "default: the --config file's mode, else mono when the front-end gives no depth",
     )
     p.add_argument(
+        "--mapping",
+        choices=("inline", "thread"),
+        default=None,
+        help=f"where a keyframe's local mapping runs: thread (its own thread, as ORB-SLAM3: a "
+        f"step never waits for a local BA) or inline (inside the step: deterministic); "
+        f"default: the --config file's mapping, else {RUN_MAPPING}",
+    )
+    p.add_argument(
         "--config",
         type=Path,
         default=None,
@@ -422,6 +430,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         config = load_config(args.config)
         if mode is None and _file_sets(args.config, "mode"):
             mode = config.mode
+    mapping = args.mapping
+    if mapping is None and not (args.config is not None and _file_sets(args.config, "mapping")):
+        mapping = RUN_MAPPING
+    if mapping is not None:
+        from motslam import _core
+
+        config = _core.Config() if config is None else config
+        config.mapping = mapping
     options: dict[str, object] = {}
     if args.detections is not None or args.masks is not None:
         options.update(
@@ -555,6 +571,11 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     where = args.report or result.out
     print(f"wrote {where / 'report.md'} and {where / 'report.html'}")
     return 1 if result.count("failed") or result.count("skipped") else 0
+
+
+#: ``motslam run``'s mapping when neither ``--mapping`` nor the settings file says
+#: (docs/experiments.md, "Mapping on its own thread"); the engine's Config keeps "inline".
+RUN_MAPPING = "thread"
 
 
 def _file_sets(path: Path, key: str) -> bool:

@@ -8,6 +8,7 @@ training loops (torch CPU tensors go through ``numpy()``).
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +33,12 @@ class System:
 
     :meth:`save` writes the whole state to a file and :meth:`load` makes a system from one
     that continues exactly as the saved system would have.
+
+    With ``config.mapping = "thread"`` a keyframe's local mapping runs on its own thread, so
+    ``step`` never waits for a local BA (its ``T_wc`` is then the tracking pose; the BA reaches
+    :meth:`trajectory`); :meth:`save`, :meth:`trajectory`, :meth:`map_points` and the counts
+    wait for the mapper to go idle, and a deleted system stops it. Runs are then not
+    bit-for-bit repeatable; ``"inline"`` (default) is.
     """
 
     def __init__(self, config: _core.Config) -> None:
@@ -91,6 +98,12 @@ class System:
         of its local BA (the object local BA in ``motslam`` mode with ``object_ba``, whose
         foreground part ``object_ba_objects`` / ``_points`` / ``_observations`` count)."""
         return self._engine.last_mapping_stats()  # a new dict per call
+
+    def mapping_thread_stats(self) -> dict[str, Any]:
+        """``Config.mapping == "thread"``: totals of the mapping thread so far (``keyframes``,
+        ``aborted_bas``, ``skipped_bas``, ``discarded``, ``max_queued``) and ``seconds``, the
+        wall time of each keyframe's local mapping; all zero inline."""
+        return self._engine.mapping_thread_stats()  # a new dict per call
 
     @property
     def num_keyframes(self) -> int:

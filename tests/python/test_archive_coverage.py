@@ -48,6 +48,12 @@ NOT_SAVED: dict[tuple[str, str], str] = {
     ("System", "config_"): "the file's config section (io/config_codec), read before the rest",
     ("System", "extractor_"): "no state: made from the Config",
     ("System", "mutex_"): "a lock, not state",
+    ("System", "map_mutex_"): "a lock, not state",
+    ("System", "mapping_"): "the mapping thread: idle when saved (hold_steps), made from the Config",
+    ("LocalMappingStats", "aborted_bas"): "thread mode's outcome of the last keyframe, not state",
+    ("LocalMappingStats", "skipped_bas"): "thread mode's outcome of the last keyframe, not state",
+    ("LocalMappingStats", "discarded"): "thread mode's outcome of the last keyframe, not state",
+    ("LocalMappingStats", "seconds"): "a wall time, as ba_seconds but kept out of the format",
 }
 
 #: The serialised classes (a class that gains save / load joins this list).
@@ -311,7 +317,7 @@ def test_the_parser_reads_the_members_it_should() -> None:
     assert "velocity" in classes["ObjectState"].members
     assert "linear_velocity_w" not in classes["ObjectState"].members
     assert classes["PinholeCamera"].members == ["fx_", "fy_", "cx_", "cy_", "width_", "height_"]
-    assert classes["System"].members[-1] == "mutex_"
+    assert classes["System"].members[-2:] == ["mutex_", "mapping_"]
 
 
 @pytest.mark.parametrize(

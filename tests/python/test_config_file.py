@@ -35,6 +35,8 @@ def _changed(name: str, value: Any) -> Any:
         return value * 1.37 + 0.1234567890123
     if isinstance(value, str) and name == "association":
         return "world3d" if value != "world3d" else "sort2d"
+    if isinstance(value, str) and name == "mapping":
+        return "thread" if value != "thread" else "inline"
     if isinstance(value, str):
         return "rgbd" if value != "rgbd" else "mono"
     if isinstance(value, _core.PinholeCamera):
@@ -61,7 +63,7 @@ def _struct_state(value: Any) -> dict[str, Any]:
 def _all_changed() -> _core.Config:
     cfg = motslam.Config()
     for name in config_fields():
-        if name in ("mode", "association") or not isinstance(getattr(cfg, name), str):
+        if name in ("mode", "association", "mapping") or not isinstance(getattr(cfg, name), str):
             setattr(cfg, name, _changed(name, getattr(cfg, name)))
     return cfg
 

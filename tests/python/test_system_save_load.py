@@ -282,6 +282,8 @@ def _changed(value: Any, name: str) -> Any:
         return "rgbd"
     if name == "association":
         return "world3d"
+    if name == "mapping":
+        return "thread"
     if name == "max_keyframes":
         return 40
     if name in ("ini_fast", "min_fast"):  # min_fast <= ini_fast

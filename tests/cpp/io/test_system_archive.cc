@@ -428,7 +428,7 @@ TEST(SystemArchive, EveryTruncationAndFlippedByteOfAFreshSystemIsRefused) {
 TEST(SystemArchive, FilesWriteAtomicallyAndMissingFilesAreIoErrors) {
   System sys(small_config(Mode::kRgbd));
   sys.step(frame_input(0));
-  const std::string path = testing::TempDir() + "motslam_archive_test.bin";
+  const std::string path = ::testing::TempDir() + "motslam_archive_test.bin";
   SystemArchive::save(sys, path);
   std::unique_ptr<System> loaded = SystemArchive::load(path);
   EXPECT_EQ(SystemArchive::serialize(*loaded), SystemArchive::serialize(sys));
@@ -439,7 +439,7 @@ TEST(SystemArchive, FilesWriteAtomicallyAndMissingFilesAreIoErrors) {
   } catch (const ArchiveIoError& e) {
     EXPECT_EQ(e.error_number(), ENOENT);
   }
-  EXPECT_THROW(SystemArchive::save(sys, testing::TempDir() + "no/such/dir/map.bin"),
+  EXPECT_THROW(SystemArchive::save(sys, ::testing::TempDir() + "no/such/dir/map.bin"),
                ArchiveIoError);
 }
 
