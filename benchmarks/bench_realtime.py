@@ -96,6 +96,10 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mappi
     for label, value in rows:
         print(f"| {label} | {value:.2f} | {value / floor:.2f} |")
     print("stage medians (ms): " + ", ".join(f"{s} {np.median(log.column(s)):.2f}" for s in STAGES))
+    print(
+        "stage p95 (ms): "
+        + ", ".join(f"{s} {np.percentile(log.column(s), 95):.2f}" for s in STAGES)
+    )
 
 
 def main() -> None:

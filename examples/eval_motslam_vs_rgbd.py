@@ -28,14 +28,18 @@ from motslam.sim import generate
 from motslam.system import System
 
 
-def parse_value(text: str) -> bool | int | float:
-    """``true``/``false``, an integer or a float."""
+def parse_value(text: str) -> bool | int | float | str:
+    """``true``/``false``, an integer, a float, or else the text (``mapping=thread``)."""
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
     try:
         return int(text)
     except ValueError:
+        pass
+    try:
         return float(text)
+    except ValueError:
+        return text
 
 
 def configure(config: _core.Config, settings: list[str]) -> None:

@@ -173,10 +173,12 @@ def make_frontend(seq: Sequence, detector: str, seed: int, depth: str = "oracle"
     )
 
 
-def make_config(seq: Sequence, variant: str, detector: str = "oracle") -> _core.Config:
-    """``motslam`` mode with the variant's object-BA settings and the front-end's 3D box
-    uncertainty (:data:`DETECTION_DEPTH_SIGMA`)."""
-    cfg = _core.Config(camera=seq.camera, mode="motslam")
+def make_config(
+    seq: Sequence, variant: str, detector: str = "oracle", mapping: str = "inline"
+) -> _core.Config:
+    """``motslam`` mode with the variant's object-BA settings, the front-end's 3D box
+    uncertainty (:data:`DETECTION_DEPTH_SIGMA`) and ``Config.mapping``."""
+    cfg = _core.Config(camera=seq.camera, mode="motslam", mapping=mapping)
     if hasattr(cfg, "object_detection_depth_sigma"):
         cfg.object_detection_depth_sigma = DETECTION_DEPTH_SIGMA[detector]
     for key, value in VARIANTS[variant].items():
@@ -196,11 +198,17 @@ def _object_ba_stats(system: System) -> tuple[int, float] | None:
 
 
 def run_one(
-    seq: Sequence, name: str, detector: str, variant: str, seed: int, depth: str = "oracle"
+    seq: Sequence,
+    name: str,
+    detector: str,
+    variant: str,
+    seed: int,
+    depth: str = "oracle",
+    mapping: str = "inline",
 ) -> Run:
     """Run the system over ``seq`` with one front-end and variant, collecting the boxes."""
     frontend = make_frontend(seq, detector, seed, depth)
-    system = System(make_config(seq, variant, detector))
+    system = System(make_config(seq, variant, detector, mapping))
     log = ObjectBoxLog()
     step_s: list[float] = []
     object_ba: list[tuple[int, float]] = []
@@ -471,6 +479,12 @@ def main(argv: SequenceABC[str] | None = None) -> int:
         default=Path(tempfile.gettempdir()) / "motslam_eval_objects",
         help="where rendered inputs are cached",
     )
+    p.add_argument(
+        "--mapping",
+        default="inline",
+        choices=("inline", "thread"),
+        help="Config.mapping of the runs (thread: local mapping on its own thread)",
+    )
     p.add_argument("--json", type=Path, default=None, help="write every figure here")
     args = p.parse_args(argv)
     if args.frames < 3 or args.replay_frames < 3:
@@ -501,7 +515,7 @@ def main(argv: SequenceABC[str] | None = None) -> int:
                 if det == "pointrcnn" and not name.startswith("replay:"):
                     continue
                 for variant in variants:
-                    run = run_one(seq, label, det, variant, seed, args.depth)
+                    run = run_one(seq, label, det, variant, seed, args.depth, args.mapping)
                     run.input, run.seed = name, seed
                     print(f"  {label} [{det}] {variant}: {run.wall_s:.1f} s", flush=True)
                     runs.append(run)

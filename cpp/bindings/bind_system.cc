@@ -217,7 +217,8 @@ PyStepResult step(System& sys, py::handle image, py::handle depth, double timest
   const StepTimings& ms = r.timings;
   out.timings = {{"conversion", conversion.count()}, {"validation", ms.validation},
                  {"extraction", ms.extraction},      {"mot", ms.mot},
-                 {"tracking", ms.tracking},          {"objects", ms.objects},
+                 {"map_wait", ms.map_wait},          {"tracking", ms.tracking},
+                 {"objects", ms.objects},
                  {"mapping", ms.mapping},            {"total", ms.total}};
   out.frame_id = r.frame_id;
   out.T_wc = matrix4(r.T_wc);
@@ -484,8 +485,10 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
       .def_readonly("timings", &PyStepResult::timings,
                     "Milliseconds per stage of this step (wall clock): 'conversion' (the "
                     "binding's numpy to engine copy), 'validation', 'extraction' (ORB), 'mot' "
-                    "(SORT and keypoint labels), 'tracking' (camera), 'objects', 'mapping' "
-                    "(local mapping and the local BA with the object BA, keyframes only) and "
+                    "(SORT and keypoint labels), 'map_wait' (for the map lock, which the mapping "
+                    "thread holds outside its solves; ~0 inline), 'tracking' (camera), "
+                    "'objects', 'mapping' (local mapping and the local BA with the object BA, "
+                    "keyframes only; with the mapping thread, the hand-over) and "
                     "'total' (the engine's step, conversion excluded).")
       .def("__repr__", [](const PyStepResult& r) {
         return "StepResult(frame_id=" + std::to_string(r.frame_id) + ", tracking_state='" +

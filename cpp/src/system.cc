@@ -283,6 +283,7 @@ StepResult System::step(const FrameInput& input) {
   // From the camera tracking on, the step reads and writes the map and the objects: the map
   // lock, which the mapping thread holds except during its solves (uncontended inline).
   const std::lock_guard<std::mutex> map_lock(map_mutex_);
+  ms.map_wait = clock.lap();
   MapperStatus mapper_status;
   if (mapping_) mapper_status = mapping_->status();
   const TrackResult tr = tracker_->track(frame, mapping_ ? &mapper_status : nullptr);

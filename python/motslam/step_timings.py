@@ -11,7 +11,16 @@ import numpy as np
 
 #: The stages of ``StepResult.timings``, in the order a step runs them ("total" is the engine's
 #: whole step; "conversion", the binding's copy of the inputs, lies outside it).
-STAGES = ("conversion", "validation", "extraction", "mot", "tracking", "objects", "mapping")
+STAGES = (
+    "conversion",
+    "validation",
+    "extraction",
+    "mot",
+    "map_wait",
+    "tracking",
+    "objects",
+    "mapping",
+)
 
 
 @dataclass

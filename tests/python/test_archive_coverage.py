@@ -49,7 +49,10 @@ NOT_SAVED: dict[tuple[str, str], str] = {
     ("System", "extractor_"): "no state: made from the Config",
     ("System", "mutex_"): "a lock, not state",
     ("System", "map_mutex_"): "a lock, not state",
-    ("System", "mapping_"): "the mapping thread: idle when saved (hold_steps), made from the Config",
+    (
+        "System",
+        "mapping_",
+    ): "the mapping thread: idle when saved (hold_steps), made from the Config",
     ("LocalMappingStats", "aborted_bas"): "thread mode's outcome of the last keyframe, not state",
     ("LocalMappingStats", "skipped_bas"): "thread mode's outcome of the last keyframe, not state",
     ("LocalMappingStats", "discarded"): "thread mode's outcome of the last keyframe, not state",

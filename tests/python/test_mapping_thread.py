@@ -25,7 +25,9 @@ FRAMES = 40
 
 @pytest.fixture(scope="module")
 def urban(tmp_path_factory: pytest.TempPathFactory) -> tuple[Sequence, list[FrameInput]]:
-    root = generate("urban", tmp_path_factory.mktemp("urban"), frames=FRAMES, seed=0, width=621, height=188)
+    root = generate(
+        "urban", tmp_path_factory.mktemp("urban"), frames=FRAMES, seed=0, width=621, height=188
+    )
     seq = Sequence(root)
     oracle = OracleFrontend(seq)
     return seq, [oracle[i] for i in range(len(seq))]

@@ -126,6 +126,7 @@ struct StepTimings {
   double validation = 0.0;  ///< check_frame_input and the timestamp rule
   double extraction = 0.0;  ///< the Frame: ORB pyramid, keypoints, descriptors, depth lookup
   double mot = 0.0;         ///< kMotslam: the score filter, SORT and the keypoint labels
+  double map_wait = 0.0;    ///< for the map lock (held by the mapping thread outside its solves)
   double tracking = 0.0;    ///< the camera: initialisation or tracking, keyframe decision
   double objects = 0.0;     ///< kMotslam: object poses and points, output fusion, static objects
   /// Keyframes only: local mapping inline (local BA with the object BA); with the mapping

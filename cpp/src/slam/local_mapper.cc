@@ -42,7 +42,10 @@ void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf, const MapSharing*
   }
   process_new_keyframe(*kf);
   cull_recent_points(*kf);
-  if (config_.mode != Mode::kRgbd) create_new_points(*kf);
+  if (config_.mode != Mode::kRgbd && !create_new_points(*kf, sharing)) {
+    stats_.discarded = 1;
+    return done();
+  }
   const bool waiting = sharing && sharing->queued && sharing->queued->load() > 0;
   if (waiting) {
     stats_.skipped_bas = 1;
@@ -94,7 +97,7 @@ void LocalMapper::cull_recent_points(const KeyFrame& kf) {
   recent_points_ = std::move(keep);
 }
 
-void LocalMapper::create_new_points(KeyFrame& kf) {
+bool LocalMapper::create_new_points(KeyFrame& kf, const MapSharing* sharing) {
   const bool mono = config_.mode == Mode::kMono;
   const PinholeCamera& cam = config_.camera;
   const Eigen::Matrix3d K = cam.K();
@@ -102,6 +105,10 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
   const double scale_factor = config_.orb.scale_factor;
   const Frame& f1 = kf.frame();
   const Eigen::Vector3d c1 = f1.centre();
+  // The searches read copies of the features (a cv::Mat copy shares its data): in thread mode
+  // they run without the map lock, and a new map (Map::reset) would free the frames meanwhile.
+  const std::vector<cv::KeyPoint> keypoints1 = f1.keypoints();
+  const cv::Mat descriptors1 = f1.descriptors();
   TriangulationSearchParams search;
   search.scale_factor = scale_factor;
   TriangulationParams tparams;
@@ -145,9 +152,18 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     // No epipole test when kf's centre lies behind kf2.
     const Eigen::Vector2d epipole =
         c1_in_2.z() > 1e-9 ? cam.project(c1_in_2) : Eigen::Vector2d(1e12, 1e12);
-    const auto matches =
-        search_for_triangulation(f1.keypoints(), f1.descriptors(), unmatched(f1), f2.keypoints(),
-                                 f2.descriptors(), unmatched(f2), F21, epipole, search);
+    const std::vector<int> candidates1 = unmatched(f1), candidates2 = unmatched(f2);
+    const std::vector<cv::KeyPoint> keypoints2 = f2.keypoints();
+    const cv::Mat descriptors2 = f2.descriptors();
+    if (sharing) sharing->map_lock->unlock();
+    const auto matches = search_for_triangulation(keypoints1, descriptors1, candidates1,
+                                                  keypoints2, descriptors2, candidates2, F21,
+                                                  epipole, search);
+    if (sharing) {
+      sharing->map_lock->lock();
+      // Only a new map removes keyframes meanwhile (the mapper is the one that culls).
+      if (map_.keyframe(kf.id()).get() != &kf || map_.keyframe(id) != kf2) return false;
+    }
     for (const auto& m : matches) {
       Eigen::Vector3d p_w;
       if (check_new_point(cam, view_of(f1, m.query), view_of(f2, m.train), tparams, &p_w) !=
@@ -162,6 +178,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     }
   }
   if (stats_.triangulated_points > 0) map_.update_covisibility(kf);
+  return true;
 }
 
 void LocalMapper::replace_point(const std::shared_ptr<MapPoint>& loser,

@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <random>
 #include <vector>
@@ -123,6 +125,62 @@ TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
   std::map<long, std::shared_ptr<KeyFrame>> without = s.window;
   without.erase(kf2->id());
   EXPECT_FALSE(local_bundle_adjustment(config, s.map, nullptr, *kf2, without));
+}
+
+// The disturbance of the test above without the swapped pair: points off by 5 cm, the newest
+// keyframe 2 cm off along x.
+std::shared_ptr<KeyFrame> disturbed(PlaneMap& s) {
+  build(s);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  for (const auto& [id, mp] : s.map.points()) {
+    mp->set_p_w(mp->p_w() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+  }
+  const auto kf2 = s.window.rbegin()->second;
+  kf2->set_T_cw(pose_at(0.62));
+  return kf2;
+}
+
+TEST(LocalBundleAdjustment, SharingTheMapGivesTheSameResultAndAnAbortStopsIt) {
+  Config config;
+  config.camera = plane_camera();
+  config.orb = plane_orb();
+  PlaneMap alone, shared, aborted;
+  const auto kf_alone = disturbed(alone), kf_shared = disturbed(shared);
+  const auto kf_aborted = disturbed(aborted);
+  std::mutex map_mutex;
+  std::unique_lock<std::mutex> lock(map_mutex);
+  std::atomic<bool> abort{false};
+  MapSharing sharing;
+  sharing.map_lock = &lock;
+  sharing.abort = &abort;
+
+  // Thread mode solves the same problem (its copies, without the lock): the same numbers.
+  const auto a = local_bundle_adjustment(config, alone.map, nullptr, *kf_alone, alone.window);
+  const auto b =
+      local_bundle_adjustment(config, shared.map, nullptr, *kf_shared, shared.window, &sharing);
+  ASSERT_TRUE(a && b);
+  EXPECT_TRUE(lock.owns_lock());  // taken again for the write-back
+  EXPECT_FALSE(b->aborted);
+  EXPECT_EQ(kf_alone->T_cw().matrix(), kf_shared->T_cw().matrix());
+  EXPECT_EQ(a->outliers, b->outliers);
+  EXPECT_LT((kf_shared->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.002);
+
+  // A newer keyframe queued before the solve: Ceres stops after its iteration 0, so nothing
+  // moves, the second round is skipped, and the result says so.
+  abort.store(true);
+  std::map<long, Eigen::Vector3d> before;
+  for (const auto& [id, mp] : aborted.map.points()) before[id] = mp->p_w();
+  const auto c = local_bundle_adjustment(config, aborted.map, nullptr, *kf_aborted,
+                                         aborted.window, &sharing);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->aborted);
+  EXPECT_TRUE(c->solved);
+  EXPECT_FALSE(c->discarded);
+  EXPECT_TRUE(lock.owns_lock());
+  EXPECT_NEAR((kf_aborted->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.02,
+              1e-9);
+  for (const auto& [id, mp] : aborted.map.points()) EXPECT_EQ(mp->p_w(), before.at(id)) << id;
 }
 
 }  // namespace

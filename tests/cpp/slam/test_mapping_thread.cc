@@ -76,22 +76,27 @@ TEST(MappingThread, TracksWithinTwiceTheInlineError) {
 TEST(MappingThread, NewKeyframesInterruptTheBundleAdjustment) {
   // Many iterations, and every frame a keyframe candidate (fps 1: ORB-SLAM's c1a, "a second
   // since the last keyframe", holds at every frame): the BAs outlast the steps.
+  // Whether a keyframe lands during a solve is timing, so up to five runs (measured: one or
+  // two of five or six BAs interrupted per run, none in about one run of five).
   Config c = thread_config();
   c.ba_iterations_robust = 200;
   c.ba_iterations_refine = 200;
   c.keyframe_ratio = 1.0;
   c.fps = 1.0;
-  System system(c);
-  int keyframes = 0;
-  for (int k = 0; k < kFrames; ++k) keyframes += system.step(sliding_frame(k)).is_keyframe;
-  (void)system.num_keyframes();  // waits for the mapper
-  const MappingThreadStats st = system.mapping_thread_stats();
-  EXPECT_EQ(st.keyframes, keyframes);
-  EXPECT_GT(st.aborted_bas + st.skipped_bas, 0)
-      << st.keyframes << " keyframes, none interrupted";
-  EXPECT_LT(camera_ate(system), 0.05);
-  std::printf("interrupt: %d keyframes, %d aborted, %d skipped, ATE %.4f m\n", st.keyframes,
-              st.aborted_bas, st.skipped_bas, camera_ate(system));
+  int interrupted = 0;
+  for (int run = 0; run < 5 && interrupted == 0; ++run) {
+    System system(c);
+    int keyframes = 0;
+    for (int k = 0; k < kFrames; ++k) keyframes += system.step(sliding_frame(k)).is_keyframe;
+    (void)system.num_keyframes();  // waits for the mapper
+    const MappingThreadStats st = system.mapping_thread_stats();
+    EXPECT_EQ(st.keyframes, keyframes);
+    EXPECT_LT(camera_ate(system), 0.05);
+    interrupted = st.aborted_bas + st.skipped_bas;
+    std::printf("interrupt: %d keyframes, %d aborted, %d skipped, ATE %.4f m\n", st.keyframes,
+                st.aborted_bas, st.skipped_bas, camera_ate(system));
+  }
+  EXPECT_GT(interrupted, 0) << "five runs, no BA interrupted";
 }
 
 TEST(MappingThread, SaveWaitsForTheMapperAndTheCopyContinues) {

@@ -91,8 +91,10 @@ class LocalMapper {
   void cull_recent_points(const KeyFrame& kf);
   /// ORB-SLAM's CreateNewMapPoints: for kf and each of its best covisible keyframes with enough
   /// baseline, unmatched background keypoints matched along the epipolar line
-  /// (search_for_triangulation) become points when check_new_point accepts them.
-  void create_new_points(KeyFrame& kf);
+  /// (search_for_triangulation) become points when check_new_point accepts them. With
+  /// `sharing`, each search runs without the map lock; false when kf or a neighbour left the
+  /// map meanwhile (a new map).
+  bool create_new_points(KeyFrame& kf, const MapSharing* sharing);
   /// ORB-SLAM's SearchInNeighbors: kf's points are projected into its 10 best covisible
   /// keyframes and theirs into kf (radius 3 * scale, TH_LOW, reprojection chi2 < 5.991); a hit
   /// on a keypoint without a point adds an observation, on one with a point merges the two
