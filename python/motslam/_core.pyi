@@ -1452,7 +1452,7 @@ class StepResult:
     @property
     def timings(self) -> dict[str, float]:
         """
-        Milliseconds per stage of this step (wall clock): 'conversion' (the binding's numpy to engine copy), 'validation', 'extraction' (ORB), 'mot' (SORT and keypoint labels), 'tracking' (camera), 'objects', 'mapping' (local mapping and the local BA with the object BA, keyframes only) and 'total' (the engine's step, conversion excluded).
+        Milliseconds per stage of this step (wall clock): 'conversion' (the binding's numpy to engine copy), 'validation', 'extraction' (ORB), 'mot' (SORT and keypoint labels), 'map_wait' (for the map lock, which the mapping thread holds outside its solves; ~0 inline), 'tracking' (camera), 'objects', 'mapping' (local mapping and the local BA with the object BA, keyframes only; with the mapping thread, the hand-over) and 'total' (the engine's step, conversion excluded).
         """
     @property
     def tracking_state(self) -> str:
