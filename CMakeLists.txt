@@ -32,6 +32,11 @@ endif()
 if(MOTSLAM_SANITIZE_THREAD)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
+  # hamming_distance's target_clones resolver runs while the program is loaded, before the
+  # ThreadSanitizer runtime is set up, and crashes when instrumented: that file (functions of
+  # their arguments only, no shared state) is compiled without it.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/features/orb_matcher.cc
+                              PROPERTIES COMPILE_OPTIONS -fno-sanitize=thread)
 endif()
 
 # One version for the library and the package: pyproject.toml's (scikit-build-core passes it).

@@ -28,11 +28,12 @@ def seq_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_run_with_a_config_file(seq_dir: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     cfg = tmp_path / "cfg.yaml"
-    cfg.write_text("mode: rgbd\norb:\n  n_features: 800\nfps: 5\n")
+    # inline mapping: deterministic, so that the second run below repeats the first
+    cfg.write_text("mode: rgbd\nmapping: inline\norb:\n  n_features: 800\nfps: 5\n")
     out = tmp_path / "run"
     assert main(["run", str(seq_dir), "--out", str(out), "--config", str(cfg), "--quiet"]) == 0
     used = load_config(out / "config.yaml")
-    assert (used.mode, used.n_features, used.fps) == ("rgbd", 800, 5.0)
+    assert (used.mode, used.mapping, used.n_features, used.fps) == ("rgbd", "inline", 800, 5.0)
     # the camera comes from the sequence, not from the file's default
     assert used.camera.width == 416 and used.camera.fx == pytest.approx(Sequence(seq_dir).K[0, 0])
     info = json.loads((out / "run.json").read_text())
@@ -53,6 +54,23 @@ def test_run_with_a_config_file(seq_dir: Path, tmp_path: Path, capsys) -> None: 
         read_tum_trajectory(out2 / "trajectory.txt")[1],
         read_tum_trajectory(out / "trajectory.txt")[1],
     )
+
+
+def test_mapping_thread_by_default_and_as_asked(seq_dir: Path, tmp_path: Path) -> None:
+    """``motslam run`` maps on its own thread unless --mapping or the settings file says."""
+    runs = {"default": [], "inline": ["--mapping", "inline"], "thread": ["--mapping", "thread"]}
+    for name, extra in runs.items():
+        out = tmp_path / name
+        args = ["run", str(seq_dir), "--out", str(out), "--quiet", "--end", "6", *extra]
+        assert main(args) == 0
+        expected = "inline" if name == "inline" else "thread"
+        assert load_config(out / "config.yaml").mapping == expected, name
+        assert len(read_tum_trajectory(out / "trajectory.txt")[0]) == 6
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("mapping: inline\n")
+    out = tmp_path / "file"
+    assert main(["run", str(seq_dir), "--out", str(out), "--config", str(cfg), "--quiet"]) == 0
+    assert load_config(out / "config.yaml").mapping == "inline"
 
 
 def test_bad_config_file_is_an_error(seq_dir: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -42,7 +42,9 @@ def test_run_writes_results_and_scores_them(seq_dir: Path, tmp_path: Path) -> No
 def test_python_api_equals_the_command(seq_dir: Path, tmp_path: Path) -> None:
     """motslam.System over the oracle's FrameInputs gives the trajectory `motslam run` wrote."""
     out = tmp_path / "run"
-    main(["run", str(seq_dir), "--out", str(out), "--no-progress", "--end", "10"])
+    # Inline mapping, the engine's default and deterministic (the command's default is thread).
+    args = ["run", str(seq_dir), "--out", str(out), "--no-progress", "--end", "10"]
+    main([*args, "--mapping", "inline"])
     seq = Sequence(seq_dir)
     system = motslam.System(motslam.Config(camera=seq.camera, mode="motslam"))
     frames = OracleFrontend(seq, seed=0)
