@@ -8,8 +8,9 @@
 //  - the map lock (the System's, passed in): the Map with its keyframes, points, observations
 //    and covisibility graph, the ObjectMap, the object tracker's state and the LocalMapper's.
 //    The tracking thread holds it from the camera tracking to the end of its step; this thread
-//    holds it for all of process() but the Ceres solves (local_bundle_adjustment.h), so a step
-//    waits at most for the mapper's bookkeeping, never for a solve.
+//    holds it for all of process() but the Ceres solves (local_bundle_adjustment.h) and the
+//    triangulation searches (on copies), so a step waits for the mapper's bookkeeping, never
+//    for a solve.
 //  - queue_mutex_: the keyframe queue, the busy flag, the counters and the last stats. It is
 //    never held while the map lock is taken, so the two cannot deadlock.
 // The abort flag (ORB-SLAM's mbAbortBA) is an atomic: insert and interrupt set it, the running
