@@ -100,8 +100,9 @@ def _assert_same_state(a: System, b: System) -> None:
     assert np.array_equal(engine_a.keyframe_ids(), engine_b.keyframe_ids())
     assert np.array_equal(engine_a.keyframe_frame_ids(), engine_b.keyframe_frame_ids())
     stats_a, stats_b = engine_a.last_mapping_stats(), engine_b.last_mapping_stats()
-    stats_a.pop("ba_seconds")  # wall time
-    stats_b.pop("ba_seconds")
+    for wall_time in ("ba_seconds", "seconds"):
+        stats_a.pop(wall_time)
+        stats_b.pop(wall_time)
     assert stats_a == stats_b
 
 
