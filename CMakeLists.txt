@@ -11,6 +11,10 @@ endif()
 option(MOTSLAM_BUILD_TESTS "Build the C++ unit tests (GoogleTest)" ON)
 option(MOTSLAM_BUILD_PYTHON "Build the pybind11 extension motslam._core" ON)
 option(MOTSLAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (+ float-cast-overflow)" OFF)
+option(MOTSLAM_SANITIZE_THREAD "Build with ThreadSanitizer, and the motslam_tsan_tests target (scripts/tsan.sh)" OFF)
+if(MOTSLAM_SANITIZE AND MOTSLAM_SANITIZE_THREAD)
+  message(FATAL_ERROR "MOTSLAM_SANITIZE and MOTSLAM_SANITIZE_THREAD exclude each other")
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
@@ -24,6 +28,15 @@ if(MOTSLAM_SANITIZE)
   # (a pixel, a grid cell) is exactly the bad-input bug this build is for.
   add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+endif()
+if(MOTSLAM_SANITIZE_THREAD)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  # hamming_distance's target_clones resolver runs while the program is loaded, before the
+  # ThreadSanitizer runtime is set up, and crashes when instrumented: that file (functions of
+  # their arguments only, no shared state) is compiled without it.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/features/orb_matcher.cc
+                              PROPERTIES COMPILE_OPTIONS -fno-sanitize=thread)
 endif()
 
 # One version for the library and the package: pyproject.toml's (scikit-build-core passes it).
@@ -65,5 +78,12 @@ if(MOTSLAM_BUILD_TESTS)
     target_include_directories(motslam_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
     target_compile_options(motslam_tests PRIVATE ${MOTSLAM_WARNINGS})
     gtest_discover_tests(motslam_tests)
+  endif()
+  if(MOTSLAM_SANITIZE_THREAD)
+    # Only the tests that run two threads: the ThreadSanitizer build stays short.
+    add_executable(motslam_tsan_tests ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/slam/test_mapping_thread.cc)
+    target_link_libraries(motslam_tsan_tests PRIVATE motslam_core GTest::gtest GTest::gtest_main)
+    target_include_directories(motslam_tsan_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
+    target_compile_options(motslam_tsan_tests PRIVATE ${MOTSLAM_WARNINGS})
   endif()
 endif()

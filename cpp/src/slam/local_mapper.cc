@@ -28,15 +28,35 @@ LocalMapper::LocalMapper(const Config& config, Map& map, ObjectMap* objects)
   config.check();  // max_keyframes must leave the local BA's window alone
 }
 
-void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf) {
+void LocalMapper::process(const std::shared_ptr<KeyFrame>& kf, const MapSharing* sharing) {
+  const auto t0 = std::chrono::steady_clock::now();
   stats_ = LocalMappingStats();
+  auto done = [&] {
+    stats_.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto in_map = [&] { return map_.keyframe(kf->id()) == kf; };
+  if (sharing && !in_map()) {
+    stats_.discarded = 1;
+    return done();
+  }
   process_new_keyframe(*kf);
   cull_recent_points(*kf);
-  if (config_.mode != Mode::kRgbd) create_new_points(*kf);
-  if (config_.fuse_points) search_in_neighbours(*kf);
-  local_bundle_adjustment(*kf);
-  cull_keyframes(*kf);
+  if (config_.mode != Mode::kRgbd && !create_new_points(*kf, sharing)) {
+    stats_.discarded = 1;
+    return done();
+  }
+  const bool waiting = sharing && sharing->queued && sharing->queued->load() > 0;
+  if (waiting) {
+    stats_.skipped_bas = 1;
+  } else {
+    if (config_.fuse_points) search_in_neighbours(*kf);
+    local_bundle_adjustment(*kf, sharing);
+    if (stats_.discarded) return done();
+    cull_keyframes(*kf);
+  }
   bound_keyframes(*kf);
+  done();
 }
 
 void LocalMapper::process_new_keyframe(KeyFrame& kf) {
@@ -77,7 +97,7 @@ void LocalMapper::cull_recent_points(const KeyFrame& kf) {
   recent_points_ = std::move(keep);
 }
 
-void LocalMapper::create_new_points(KeyFrame& kf) {
+bool LocalMapper::create_new_points(KeyFrame& kf, const MapSharing* sharing) {
   const bool mono = config_.mode == Mode::kMono;
   const PinholeCamera& cam = config_.camera;
   const Eigen::Matrix3d K = cam.K();
@@ -85,6 +105,10 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
   const double scale_factor = config_.orb.scale_factor;
   const Frame& f1 = kf.frame();
   const Eigen::Vector3d c1 = f1.centre();
+  // The searches read copies of the features (a cv::Mat copy shares its data): in thread mode
+  // they run without the map lock, and a new map (Map::reset) would free the frames meanwhile.
+  const std::vector<cv::KeyPoint> keypoints1 = f1.keypoints();
+  const cv::Mat descriptors1 = f1.descriptors();
   TriangulationSearchParams search;
   search.scale_factor = scale_factor;
   TriangulationParams tparams;
@@ -128,9 +152,18 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     // No epipole test when kf's centre lies behind kf2.
     const Eigen::Vector2d epipole =
         c1_in_2.z() > 1e-9 ? cam.project(c1_in_2) : Eigen::Vector2d(1e12, 1e12);
-    const auto matches =
-        search_for_triangulation(f1.keypoints(), f1.descriptors(), unmatched(f1), f2.keypoints(),
-                                 f2.descriptors(), unmatched(f2), F21, epipole, search);
+    const std::vector<int> candidates1 = unmatched(f1), candidates2 = unmatched(f2);
+    const std::vector<cv::KeyPoint> keypoints2 = f2.keypoints();
+    const cv::Mat descriptors2 = f2.descriptors();
+    if (sharing) sharing->map_lock->unlock();
+    const auto matches = search_for_triangulation(keypoints1, descriptors1, candidates1,
+                                                  keypoints2, descriptors2, candidates2, F21,
+                                                  epipole, search);
+    if (sharing) {
+      sharing->map_lock->lock();
+      // Only a new map removes keyframes meanwhile (the mapper is the one that culls).
+      if (map_.keyframe(kf.id()).get() != &kf || map_.keyframe(id) != kf2) return false;
+    }
     for (const auto& m : matches) {
       Eigen::Vector3d p_w;
       if (check_new_point(cam, view_of(f1, m.query), view_of(f2, m.train), tparams, &p_w) !=
@@ -145,6 +178,7 @@ void LocalMapper::create_new_points(KeyFrame& kf) {
     }
   }
   if (stats_.triangulated_points > 0) map_.update_covisibility(kf);
+  return true;
 }
 
 void LocalMapper::replace_point(const std::shared_ptr<MapPoint>& loser,
@@ -238,11 +272,13 @@ void LocalMapper::search_in_neighbours(KeyFrame& kf) {
   map_.update_covisibility(kf);
 }
 
-void LocalMapper::local_bundle_adjustment(KeyFrame& kf) {
+void LocalMapper::local_bundle_adjustment(KeyFrame& kf, const MapSharing* sharing) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::optional<LocalBaResult> r =
-      motslam::local_bundle_adjustment(config_, map_, objects_, kf, local_window(kf));
+      motslam::local_bundle_adjustment(config_, map_, objects_, kf, local_window(kf), sharing);
   if (!r) return;
+  stats_.aborted_bas = r->aborted ? 1 : 0;
+  stats_.discarded = r->discarded ? 1 : 0;
   stats_.local_keyframes = r->local_keyframes;
   stats_.fixed_keyframes = r->fixed_keyframes;
   stats_.dropped_fixed_keyframes = r->dropped_fixed_keyframes;
