@@ -9,13 +9,17 @@ without BTS no depth.
 :meth:`NeuralFrontend.from_weights` builds the networks from a folder of checkpoints with the
 names of :data:`WEIGHT_FILES` (none are shipped; see each network's module for the expected
 checkpoint and how to convert the official one).
+
+With ``prefetch=N > 0`` the networks run on worker threads, up to ``N`` frames ahead of the
+frame last handed out (:mod:`motslam.frontends.neural_pipeline`), so that the next frames'
+networks run while the engine steps this one; the frames are the same as without prefetch.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -23,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motslam.data import Sequence
+from motslam.frame import FrameInput
 from motslam.frontends.base import Frontend
 from motslam.frontends.merge import (
     Detections3DLike,
@@ -30,6 +35,7 @@ from motslam.frontends.merge import (
     MergeConfig,
     merge_raw_detections,
 )
+from motslam.frontends.neural_pipeline import FramePipeline, split_threads
 from motslam.frontends.repair import RawDetections
 
 if TYPE_CHECKING:
@@ -80,11 +86,21 @@ class NeuralFrontend(Frontend):
         maskrcnn: 2D instance detector with ``.detect(image)``, or None.
         dd3d: 3D detector with ``.detect(image, K)``, or None.
         bts: depth network with ``.predict(image, focal)``, or None.
-        device: networks that are torch modules are moved to this device.
+        device: networks that are torch modules are moved to this device (inputs follow
+            the network's device, outputs come back on the CPU).
         merge: score thresholds and 2D/3D matching (:class:`MergeConfig`).
+        prefetch: frames the networks may run ahead of the frame last handed out, each
+            network on its own thread (0: one after another in the calling thread).
+        threads: torch threads of each network's worker with ``prefetch > 0``: a dict by
+            network name, or a total split by cost
+            (:func:`~motslam.frontends.neural_pipeline.split_threads`); default: the total is
+            the CPU count.
 
     The networks run once per frame (the last frame's outputs are kept, so ``front[i]`` runs
-    them once); ``timings_ms`` collects each network's milliseconds per call.
+    them once); ``timings_ms`` collects each network's milliseconds per call. With prefetch,
+    frames asked for in order come from the pipeline, and a jump to another frame restarts
+    it there; :meth:`close` (or leaving a ``with`` block, or an iteration ending early) stops
+    and joins the workers, and the next frame asked for starts them again.
     """
 
     def __init__(
@@ -95,8 +111,14 @@ class NeuralFrontend(Frontend):
         bts: DepthPredictor | None = None,
         device: str = "cpu",
         merge: MergeConfig | None = None,
+        prefetch: int = 0,
+        threads: int | dict[str, int] | None = None,
     ) -> None:
         super().__init__(sequence)
+        if isinstance(prefetch, bool) or not isinstance(prefetch, (int, np.integer)):
+            raise ValueError(f"prefetch: expected an integer >= 0, got {prefetch!r}")
+        if prefetch < 0:
+            raise ValueError(f"prefetch: expected an integer >= 0, got {prefetch}")
         for name, net, method in (
             ("maskrcnn", maskrcnn, "detect"),
             ("dd3d", dd3d, "detect"),
@@ -115,6 +137,18 @@ class NeuralFrontend(Frontend):
         self.K = np.asarray(self.camera.K(), dtype=np.float64)
         self.timings_ms: dict[str, list[float]] = {name: [] for name in NETWORKS}
         self._cached: tuple[int, npt.NDArray[np.float32] | None, RawDetections] | None = None
+        self.prefetch = int(prefetch)
+        active = [name for name in NETWORKS if getattr(self, name) is not None]
+        if isinstance(threads, dict):
+            unknown = sorted(set(threads) - set(NETWORKS))
+            if unknown or any(int(v) < 1 for v in threads.values()):
+                raise ValueError(
+                    f"threads: expected positive counts by network name {NETWORKS}, got {threads}"
+                )
+            self.threads = {n: int(threads.get(n, 1)) for n in active}
+        else:
+            self.threads = split_threads(active, threads)
+        self._pipeline: FramePipeline | None = None
 
     @classmethod
     def from_weights(
@@ -126,13 +160,16 @@ class NeuralFrontend(Frontend):
         device: str = "cpu",
         merge: MergeConfig | None = None,
         options: dict[str, dict[str, Any]] | None = None,
+        prefetch: int = 0,
+        threads: int | dict[str, int] | None = None,
     ) -> NeuralFrontend:
         """The front-end with the networks of ``networks`` loaded from ``weights_dir``.
 
         Files: :data:`WEIGHT_FILES` (``maskrcnn_r50_fpn.pth``, ``dd3d_dla34_kitti.pth``,
         ``bts_densenet161_kitti.pth``). ``options[name]`` are extra keyword arguments of that
-        network's constructor. Raises :class:`~motslam.nets.checkpoint.CheckpointError` (a
-        ``ValueError``) naming every missing file before any network is built.
+        network's constructor; ``prefetch`` and ``threads`` are the constructor's. Raises
+        :class:`~motslam.nets.checkpoint.CheckpointError` (a ``ValueError``) naming every
+        missing file before any network is built.
         """
         from motslam.nets.checkpoint import CheckpointError
 
@@ -165,7 +202,9 @@ class NeuralFrontend(Frontend):
             from motslam.nets.bts import BTS
 
             built["bts"] = BTS(paths["bts"], device=device, **opts.get("bts", {}))
-        return cls(sequence, device=device, merge=merge, **built)
+        return cls(
+            sequence, device=device, merge=merge, prefetch=prefetch, threads=threads, **built
+        )
 
     # ------------------------------------------------------------------ per frame
 
@@ -175,28 +214,57 @@ class NeuralFrontend(Frontend):
         self.timings_ms[name].append(1000.0 * (time.perf_counter() - start))
         return out
 
+    def _image(self, i: int) -> npt.NDArray[np.uint8]:
+        return _rgb(self.source.image(i))
+
+    def _stages(self) -> dict[str, Any]:
+        """Each network as a timed function of the RGB image, BTS's depth checked for size."""
+        K, focal = self.K, float(self.K[0, 0])
+        stages: dict[str, Any] = {}
+        bts, maskrcnn, dd3d = self.bts, self.maskrcnn, self.dd3d
+        if bts is not None:
+
+            def depth(image: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
+                out = np.asarray(self._timed("bts", bts.predict, image, focal), np.float32)
+                if out.shape != image.shape[:2]:
+                    raise ValueError(
+                        f"bts: predicted depth of shape {out.shape}, expected {image.shape[:2]}"
+                    )
+                return out
+
+            stages["bts"] = depth
+        if maskrcnn is not None:
+            stages["maskrcnn"] = lambda image: self._timed("maskrcnn", maskrcnn.detect, image)
+        if dd3d is not None:
+            stages["dd3d"] = lambda image: self._timed("dd3d", dd3d.detect, image, K)
+        return stages
+
+    def _outputs(self, i: int) -> dict[str, Any]:
+        """Every network's output of frame ``i``: from the pipeline with prefetch (started, or
+        restarted, at ``i`` unless ``i`` is its next frame), else one after another here."""
+        stages = self._stages()
+        if self.prefetch == 0 or not stages:
+            image = self._image(i)
+            return {name: stage(image) for name, stage in stages.items()}
+        if self._pipeline is None or not self._pipeline.accepts(i):
+            self.close()
+            self._pipeline = FramePipeline(
+                self._image, stages, i, len(self), self.prefetch, self.threads
+            )
+        try:
+            return self._pipeline.get(i)
+        finally:
+            if self._pipeline is not None and self._pipeline.next >= len(self):
+                self.close()  # the last frame: nothing more to prefetch
+
     def _run(self, i: int) -> tuple[npt.NDArray[np.float32] | None, RawDetections]:
         if self._cached is not None and self._cached[0] == i:
             return self._cached[1], self._cached[2]
-        image = _rgb(self.source.image(i))
-        height, width = image.shape[:2]
-        depth: npt.NDArray[np.float32] | None = None
-        if self.bts is not None:
-            depth = np.asarray(
-                self._timed("bts", self.bts.predict, image, float(self.K[0, 0])),
-                dtype=np.float32,
-            )
-            if depth.shape != (height, width):
-                raise ValueError(
-                    f"bts: predicted depth of shape {depth.shape}, expected ({height}, {width})"
-                )
-        instances = None
-        if self.maskrcnn is not None:
-            instances = self._timed("maskrcnn", self.maskrcnn.detect, image)
-        boxes3d = None
-        if self.dd3d is not None:
-            boxes3d = self._timed("dd3d", self.dd3d.detect, image, self.K)
-        detections = merge_raw_detections(instances, boxes3d, self.camera, self.merge)
+        outputs = self._outputs(i)
+        depth: npt.NDArray[np.float32] | None = outputs.get("bts")
+        detections = merge_raw_detections(
+            outputs.get("maskrcnn"), outputs.get("dd3d"), self.camera, self.merge
+        )
         self._cached = (i, depth, detections)
         return depth, detections
 
@@ -207,3 +275,25 @@ class NeuralFrontend(Frontend):
     def raw_detections(self, i: int) -> RawDetections:
         """The merged detections of frame ``i`` (before the lenient layer)."""
         return self._run(i)[1]
+
+    # ------------------------------------------------------------------ workers
+
+    def close(self) -> None:
+        """Stop the prefetch workers (frames not started are dropped, running network calls
+        finish) and join them; a later frame starts them again. Without prefetch, nothing."""
+        pipeline, self._pipeline = self._pipeline, None
+        if pipeline is not None:
+            pipeline.close()
+
+    def __enter__(self) -> NeuralFrontend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __iter__(self) -> Iterator[FrameInput]:
+        # An iteration stopped early (break, an exception, Ctrl-C) joins the workers.
+        try:
+            yield from super().__iter__()
+        finally:
+            self.close()
