@@ -361,6 +361,14 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "without bts there is no depth and the run is monocular",
     )
     p.add_argument(
+        "--prefetch",
+        type=int,
+        default=2,
+        metavar="N",
+        help="frames the networks of --frontend neural run ahead of the engine, each network "
+        "on its own thread (default 2; 0: one after another, then the engine)",
+    )
+    p.add_argument(
         "--mode",
         choices=MODES,
         default=None,
@@ -434,7 +442,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if args.weights is None:
             raise ValueError("weights: --frontend neural needs --weights DIR (a checkpoint folder)")
         networks = [n.strip() for n in args.networks.split(",") if n.strip()]
-        options.update(weights=args.weights, networks=networks)
+        if args.prefetch < 0:
+            raise ValueError(f"prefetch: expected an integer >= 0, got {args.prefetch}")
+        options.update(weights=args.weights, networks=networks, prefetch=args.prefetch)
     loader = open_source(source, args.frontend, args.seed, args.seq, args.intrinsics, **options)
     on_step = None
     logger = None

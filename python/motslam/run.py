@@ -286,41 +286,45 @@ def run_loader(
     skipped: list[dict[str, Any]] = []
     timings = StepTimingLog()
     bar = make_progress(end - start, progress)
-    for i in range(start, end):
-        try:
-            frame, report = frontend.frame(i)
-            t0 = time.perf_counter()
-            result = system.step(frame)  # strict: a bad field raises and changes nothing
-        except ValueError as err:
-            file = source.frame_file(i)
-            skipped.append({"frame": i, "file": file, "reason": str(err)})
-            states.append(SKIPPED)
-            where = f"frame {i}" + (f" ({file})" if file else "")
-            tqdm.write(f"motslam run: warning: {where} skipped: {err}", file=sys.stderr)
+    try:
+        for i in range(start, end):
+            try:
+                frame, report = frontend.frame(i)
+                t0 = time.perf_counter()
+                result = system.step(frame)  # strict: a bad field raises and changes nothing
+            except ValueError as err:
+                file = source.frame_file(i)
+                skipped.append({"frame": i, "file": file, "reason": str(err)})
+                states.append(SKIPPED)
+                where = f"frame {i}" + (f" ({file})" if file else "")
+                tqdm.write(f"motslam run: warning: {where} skipped: {err}", file=sys.stderr)
+                bar.update(1)
+                continue
+            step_seconds.append(time.perf_counter() - t0)
+            timings.add(i, result)
+            repairs.add(report)
+            states.append(result.tracking_state)
+            if on_step is not None:
+                on_step(i, frame, result, system)
+            uv = getattr(result, "keypoints", None)
+            if uv is not None:
+                keypoints[f"{i:06d}_uv"] = np.asarray(uv, np.float32).reshape(-1, 2)
+                ids = getattr(result, "keypoint_object_ids", None)
+                if ids is not None:
+                    keypoints[f"{i:06d}_obj"] = np.asarray(ids, np.int32).reshape(-1)
+            objects = getattr(result, "objects", None) or []
+            # 3D rows in this frame's camera: T_co = inv(T_wc) @ T_wo (motslam.tracks)
+            tracks.add(i, objects, np.asarray(result.T_wc, np.float64))
+            bar.set_postfix(
+                state=result.tracking_state,
+                objects=len(objects),
+                inliers=result.num_tracked,
+                refresh=False,
+            )
             bar.update(1)
-            continue
-        step_seconds.append(time.perf_counter() - t0)
-        timings.add(i, result)
-        repairs.add(report)
-        states.append(result.tracking_state)
-        if on_step is not None:
-            on_step(i, frame, result, system)
-        uv = getattr(result, "keypoints", None)
-        if uv is not None:
-            keypoints[f"{i:06d}_uv"] = np.asarray(uv, np.float32).reshape(-1, 2)
-            ids = getattr(result, "keypoint_object_ids", None)
-            if ids is not None:
-                keypoints[f"{i:06d}_obj"] = np.asarray(ids, np.int32).reshape(-1)
-        objects = getattr(result, "objects", None) or []
-        # 3D rows in this frame's camera: T_co = inv(T_wc) @ T_wo (motslam.tracks)
-        tracks.add(i, objects, np.asarray(result.T_wc, np.float64))
-        bar.set_postfix(
-            state=result.tracking_state,
-            objects=len(objects),
-            inliers=result.num_tracked,
-            refresh=False,
-        )
-        bar.update(1)
+    finally:
+        if isinstance(frontend, NeuralFrontend):  # its prefetch workers, however the run ends
+            frontend.close()
     bar.close()
 
     times, poses = system.trajectory()

@@ -36,6 +36,7 @@ def make_frontend(
     keep_unmatched_3d: bool = False,
     weights: str | os.PathLike[str] | None = None,
     networks: Iterable[str] = NETWORKS,
+    prefetch: int = 2,
 ) -> Frontend:
     """The front-end ``name`` over ``loader`` (any source).
 
@@ -47,7 +48,8 @@ def make_frontend(
         seed: seed of the oracle's noise (also the precomputed front-end's depth noise).
         detections, masks, detections_camera, calib, keep_unmatched_3d: see
             :class:`~motslam.frontends.PrecomputedFrontend`.
-        weights, networks: see :meth:`~motslam.frontends.NeuralFrontend.from_weights`.
+        weights, networks, prefetch: see :meth:`~motslam.frontends.NeuralFrontend.from_weights`
+            (``prefetch``: frames the networks run ahead of the engine, 0 = none).
 
     Raises ``ValueError`` naming what is missing (the oracle's ground truth, the weights).
     """
@@ -83,4 +85,4 @@ def make_frontend(
 
     from motslam.frontends.neural import NeuralFrontend
 
-    return NeuralFrontend.from_weights(weights, loader, networks=list(networks))
+    return NeuralFrontend.from_weights(weights, loader, networks=list(networks), prefetch=prefetch)
