@@ -195,7 +195,7 @@ def test_workers_are_joined_however_the_frames_stop(sequence: Sequence, tmp_path
             raise RuntimeError("in the loop")
     assert not workers()
     with front:
-        front[0]
+        front[2]  # (frame 0 is the cached last one)
         assert workers()
     assert not workers()
 

@@ -24,9 +24,10 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
-#: Relative CPU cost per frame of each network at 1242x375, one torch thread
-#: (benchmarks/bench_nets.py; docs/experiments.md, "Neural pipeline"), for :func:`split_threads`.
-NETWORK_COST: dict[str, float] = {"maskrcnn": 1.0, "dd3d": 1.0, "bts": 1.0}
+#: CPU seconds per frame of each network at 1242x375 with one torch thread, measured by
+#: benchmarks/bench_nets.py (docs/experiments.md, "Neural pipeline"): the weights of
+#: :func:`split_threads`.
+NETWORK_COST: dict[str, float] = {"maskrcnn": 3.4, "dd3d": 1.7, "bts": 5.0}
 
 
 def split_threads(
