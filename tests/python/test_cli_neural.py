@@ -56,3 +56,32 @@ def test_run_with_a_saved_mask_rcnn(seq_dir: Path, tmp_path: Path) -> None:
     assert len([s for s in states if s.strip()]) == 3
     times, _ = read_tum_trajectory(out / "trajectory.txt")
     assert len(times) <= 3
+
+
+def test_prefetch_flag_keeps_the_outputs(
+    seq_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--prefetch 0`` (networks, then the engine) and the default prefetch of 2 write the
+    same results; a negative count is refused by name."""
+    import threading
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    weights = tmp_path / "weights"
+    weights.mkdir()
+    MaskRCNN(random_init=True).save(weights / "maskrcnn_r50_fpn.pth")
+    outs = []
+    for extra in (["--prefetch", "0"], []):
+        out = tmp_path / f"out{len(outs)}"
+        args = ["run", str(seq_dir), "--out", str(out), "--frontend", "neural",
+                "--weights", str(weights), "--networks", "maskrcnn", "--quiet"]  # fmt: skip
+        code = main(args + extra)
+        assert code == 0
+        outs.append(out)
+    for name in ("states.txt", "trajectory.txt", "map_points.txt"):
+        assert (outs[0] / name).read_text() == (outs[1] / name).read_text(), name
+    assert not [t for t in threading.enumerate() if t.name.startswith("motslam-")]
+    code = main(["run", str(seq_dir), "--out", str(tmp_path / "bad"), "--frontend", "neural",
+                 "--weights", str(weights), "--prefetch", "-1"])  # fmt: skip
+    assert code != 0
+    assert "prefetch: expected an integer >= 0, got -1" in capsys.readouterr().err

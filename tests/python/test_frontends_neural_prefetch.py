@@ -287,13 +287,24 @@ def test_split_threads_follows_the_measured_costs() -> None:
 
 @pytest.fixture(scope="module")
 def random_nets() -> dict[str, Any]:
-    pytest.importorskip("torch")
+    torch = pytest.importorskip("torch")
     from motslam.nets.bts import BTS
+    from motslam.nets.coco_kitti import COCO_CAR
     from motslam.nets.dd3d import DD3D
     from motslam.nets.maskrcnn import MaskRCNN
 
+    torch.manual_seed(0)
+    mask = MaskRCNN(random_init=True, score_threshold=0.0, proposals=10, max_detections=3)
+    # Random weights call every box COCO class 32, which KITTI drops: steer the classifier to
+    # "car" (and keep the boxes near their proposals) so that masks reach the merge.
+    predictor = mask.roi_heads.box_predictor
+    with torch.no_grad():
+        predictor.cls_score.weight.mul_(0.01)
+        predictor.cls_score.bias.zero_()
+        predictor.cls_score.bias[COCO_CAR] = 8.0
+        predictor.bbox_pred.weight.mul_(0.01)
     return {
-        "maskrcnn": MaskRCNN(random_init=True, score_threshold=0.0, proposals=10, max_detections=3),
+        "maskrcnn": mask,
         "dd3d": DD3D(random_init=True, score_threshold=0.0),
         "bts": BTS(random_init=True),
     }
@@ -311,7 +322,9 @@ def test_random_weight_networks_same_inputs_and_steps(
     }
     frames = {p: [f[i] for i in range(FRAMES)] for p, f in fronts.items()}
     assert not workers()
-    assert sum(len(f.detections) for f in frames[0]) > 0
+    assert all(len(f.detections) > 0 for f in frames[0])
+    assert sum(int(f.detections.masks.sum()) for f in frames[0]) > 0
+    assert all(np.isfinite(f.detections.boxes3d).all() for f in frames[0])
     for a, b in zip(frames[0], frames[2], strict=True):
         assert_same_frame(a, b)
     outs = {}
@@ -322,3 +335,4 @@ def test_random_weight_networks_same_inputs_and_steps(
     assert not workers()
     for name in ("trajectory.txt", "states.txt", "tracks.txt", "map_points.txt"):
         assert (outs[2] / name).read_text() == (outs[0] / name).read_text(), name
+    assert "ok" in (outs[0] / "states.txt").read_text()  # the engine tracked on these frames
