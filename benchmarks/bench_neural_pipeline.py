@@ -4,7 +4,7 @@ the slowest stage alone, with 1, 2 and 3 networks (random weights) at KITTI size
 Usage:
     .venv/bin/python benchmarks/bench_neural_pipeline.py [--width 1242] [--height 375]
         [--frames 4] [--prefetch 2] [--threads N] [--sets maskrcnn;maskrcnn,dd3d;...]
-        [--compare-processes]
+        [--compare-processes [--no-table]]
 
 A synthetic ``urban`` sequence of ``frames + 1`` frames is rendered at the given size; per set
 of networks, :func:`motslam.run.run_loader` runs over it with ``prefetch=0`` (the networks one
@@ -191,6 +191,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=None, help="total (default: CPU count)")
     parser.add_argument("--sets", default="bts;maskrcnn,bts;maskrcnn,dd3d,bts")
     parser.add_argument("--compare-processes", action="store_true")
+    parser.add_argument("--no-table", action="store_true", help="only --compare-processes")
     args = parser.parse_args()
     if args.frames < 2:
         parser.error("--frames: expected at least 2")
@@ -221,6 +222,8 @@ def main() -> None:
         if args.compare_processes:
             names = max(sets, key=len)
             compare_processes(names, images, K, split_threads(names, total))
+        if args.no_table:
+            return
         header = (
             f"{'networks':<20} {'threads':<18} {'alone ms (each stage)':<44} "
             f"{'sequential':>16} {'pipelined':>16} {'ratio':>6} {'bound':>6}"

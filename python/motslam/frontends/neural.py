@@ -258,6 +258,8 @@ class NeuralFrontend(Frontend):
                 self.close()  # the last frame: nothing more to prefetch
 
     def _run(self, i: int) -> tuple[npt.NDArray[np.float32] | None, RawDetections]:
+        if i < 0:
+            i += len(self)  # as front[i] does, so that the pipeline sees frame numbers
         if self._cached is not None and self._cached[0] == i:
             return self._cached[1], self._cached[2]
         outputs = self._outputs(i)
