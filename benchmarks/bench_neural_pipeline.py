@@ -14,8 +14,10 @@ and the last frame's step divided by ``frames`` (the first frame, which fills th
 left out). Each stage alone: every network on the same frames in one thread with the torch
 threads it gets in the pipeline, and ``System.step`` over the frames the run made. Printed:
 each stage alone (ms/frame), the two runs (ms/frame, frames/s), ``ratio`` = pipelined period /
-slowest stage alone (the target is at most 1.15), and ``bound`` = the best ratio this many
-cores allow: max(slowest stage, CPU time of all stages / cores) / slowest stage.
+slowest stage alone (the target is at most 1.15), ``bound`` = the best ratio this many cores
+allow: max(slowest stage, CPU time of all stages / cores) / slowest stage, and ``cores`` = the
+cores the process kept busy in each run (its CPU time over the wall time: below the CPU count
+on a machine shared with other jobs, which then bounds the ratio instead).
 
 ``--compare-processes`` measures what chose threads over processes: the networks of the
 largest set run side by side on the same frames in threads and then in processes (one
@@ -100,17 +102,19 @@ def alone_ms(
     return statistics.median(wall), statistics.median(cpu)
 
 
-def run_period_ms(front: NeuralFrontend, out: Path) -> tuple[float, list[FrameInput]]:
-    """ms per frame of a whole run (first frame excluded) and the frames it stepped."""
-    done: list[float] = []
+def run_period_ms(front: NeuralFrontend, out: Path) -> tuple[float, float, list[FrameInput]]:
+    """ms per frame of a whole run (first frame excluded), the cores the process kept busy
+    meanwhile (process CPU time / wall time), and the frames it stepped."""
+    done: list[tuple[float, float]] = []
     frames: list[FrameInput] = []
 
     def on_step(i: int, frame: FrameInput, *_: Any) -> None:
-        done.append(time.perf_counter())
+        done.append((time.perf_counter(), time.process_time()))
         frames.append(frame)
 
     run_loader(front, out, mode="motslam", progress=False, evaluate=False, on_step=on_step)
-    return 1000.0 * (done[-1] - done[0]) / (len(done) - 1), frames
+    wall = done[-1][0] - done[0][0]
+    return 1000.0 * wall / (len(done) - 1), (done[-1][1] - done[0][1]) / wall, frames
 
 
 def engine_ms(frames: list[FrameInput], camera: Any) -> float:
@@ -226,7 +230,7 @@ def main() -> None:
             return
         header = (
             f"{'networks':<20} {'threads':<18} {'alone ms (each stage)':<44} "
-            f"{'sequential':>16} {'pipelined':>16} {'ratio':>6} {'bound':>6}"
+            f"{'sequential':>16} {'pipelined':>16} {'cores':>9} {'ratio':>6} {'bound':>6}"
         )
         print(header, flush=True)
         merge = MergeConfig(score_threshold=0.0, iou_threshold=0.0)
@@ -239,12 +243,14 @@ def main() -> None:
             }
             alone = {name: wall for name, (wall, _) in measured.items()}
             periods: dict[int, float] = {}
+            busy: dict[int, float] = {}
             frames: list[FrameInput] = []
             for prefetch in (0, args.prefetch):
                 front = NeuralFrontend(seq, merge=merge, prefetch=prefetch, threads=threads, **nets)
                 if prefetch == 0:
                     torch.set_num_threads(total)
-                periods[prefetch], frames = run_period_ms(front, Path(tmp) / f"out{prefetch}")
+                out = Path(tmp) / f"out{prefetch}"
+                periods[prefetch], busy[prefetch], frames = run_period_ms(front, out)
             alone["engine"] = engine_ms(frames, seq.camera)
             slowest = max(alone.values())
             cpu = sum(c for _, c in measured.values()) + alone["engine"]
@@ -256,6 +262,7 @@ def main() -> None:
                 f"{', '.join(f'{k} {v:.0f}' for k, v in alone.items()):<44} "
                 f"{periods[0]:>7.0f} {1000 / periods[0]:>4.2f}/s "
                 f"{piped:>7.0f} {1000 / piped:>4.2f}/s "
+                f"{busy[0]:>4.2f}/{busy[args.prefetch]:>4.2f} "
                 f"{piped / slowest:>6.2f} {bound / slowest:>6.2f}",
                 flush=True,
             )

@@ -336,3 +336,29 @@ def test_random_weight_networks_same_inputs_and_steps(
     for name in ("trajectory.txt", "states.txt", "tracks.txt", "map_points.txt"):
         assert (outs[2] / name).read_text() == (outs[0] / name).read_text(), name
     assert "ok" in (outs[0] / "states.txt").read_text()  # the engine tracked on these frames
+
+
+def test_cuda_prefetch_matches_the_synchronous_run(sequence: Sequence) -> None:
+    """On a GPU: the networks on ``cuda`` with prefetch give the synchronous frames (outputs
+    back on the CPU). Not run where torch sees no GPU (this project's machines)."""
+    torch = pytest.importorskip("torch")
+    if not torch.cuda.is_available():
+        pytest.skip("no CUDA device")
+    from motslam.nets.bts import BTS
+    from motslam.nets.dd3d import DD3D
+
+    torch.manual_seed(0)
+    nets = {
+        "dd3d": DD3D(random_init=True, score_threshold=0.0, device="cuda"),
+        "bts": BTS(random_init=True, device="cuda"),
+    }
+    merge = MergeConfig(score_threshold=0.0, iou_threshold=0.0)
+    fronts = [
+        NeuralFrontend(sequence, merge=merge, prefetch=p, device="cuda", **nets) for p in (0, 2)
+    ]
+    for i in range(FRAMES):
+        a, b = fronts[0][i], fronts[1][i]
+        assert isinstance(b.depth, np.ndarray) and len(b.detections) == len(a.detections)
+        np.testing.assert_allclose(b.depth, a.depth, rtol=1e-4)
+        np.testing.assert_allclose(b.detections.boxes3d, a.detections.boxes3d, rtol=1e-4)
+    assert not workers()
