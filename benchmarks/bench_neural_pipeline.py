@@ -15,7 +15,7 @@ left out). Each stage alone: every network on the same frames in one thread with
 threads it gets in the pipeline, and ``System.step`` over the frames the run made. Printed:
 each stage alone (ms/frame), the two runs (ms/frame, frames/s), ``ratio`` = pipelined period /
 slowest stage alone (the target is at most 1.15), ``bound`` = the best ratio this many cores
-allow: max(slowest stage, CPU time of all stages / cores) / slowest stage, and ``cores`` = the
+allow: max(1, CPU time of all stages / cores / CPU time of the slowest), and ``cores`` = the
 cores the process kept busy in each run (its CPU time over the wall time: below the CPU count
 on a machine shared with other jobs, which then bounds the ratio instead).
 
@@ -196,6 +196,9 @@ def main() -> None:
     parser.add_argument("--sets", default="bts;maskrcnn,bts;maskrcnn,dd3d,bts")
     parser.add_argument("--compare-processes", action="store_true")
     parser.add_argument("--no-table", action="store_true", help="only --compare-processes")
+    parser.add_argument(
+        "--no-nice", action="store_true", help="no lower priority off the critical path"
+    )
     args = parser.parse_args()
     if args.frames < 2:
         parser.error("--frames: expected at least 2")
@@ -229,7 +232,7 @@ def main() -> None:
         if args.no_table:
             return
         header = (
-            f"{'networks':<20} {'threads':<18} {'alone ms (each stage)':<44} "
+            f"{'networks':<20} {'threads':<18} {'niced':<10} {'alone ms (each stage)':<44} "
             f"{'sequential':>16} {'pipelined':>16} {'cores':>9} {'ratio':>6} {'bound':>6}"
         )
         print(header, flush=True)
@@ -247,23 +250,28 @@ def main() -> None:
             frames: list[FrameInput] = []
             for prefetch in (0, args.prefetch):
                 front = NeuralFrontend(seq, merge=merge, prefetch=prefetch, threads=threads, **nets)
+                if args.no_nice:
+                    front.nice = {}
                 if prefetch == 0:
                     torch.set_num_threads(total)
                 out = Path(tmp) / f"out{prefetch}"
                 periods[prefetch], busy[prefetch], frames = run_period_ms(front, out)
             alone["engine"] = engine_ms(frames, seq.camera)
             slowest = max(alone.values())
-            cpu = sum(c for _, c in measured.values()) + alone["engine"]
-            bound = max(slowest, cpu / cores)
+            # the bound in CPU time, which the other jobs on a shared machine do not inflate
+            cpu = {name: c for name, (_, c) in measured.items()}
+            cpu["engine"] = alone["engine"]
+            bound = max(1.0, sum(cpu.values()) / cores / max(cpu.values()))
             piped = periods[args.prefetch]
             print(
                 f"{'+'.join(names):<20} "
                 f"{','.join(f'{n[:4]}={threads[n]}' for n in names):<18} "
+                f"{','.join(n[:4] for n in front.nice) or '-':<10} "
                 f"{', '.join(f'{k} {v:.0f}' for k, v in alone.items()):<44} "
                 f"{periods[0]:>7.0f} {1000 / periods[0]:>4.2f}/s "
                 f"{piped:>7.0f} {1000 / piped:>4.2f}/s "
                 f"{busy[0]:>4.2f}/{busy[args.prefetch]:>4.2f} "
-                f"{piped / slowest:>6.2f} {bound / slowest:>6.2f}",
+                f"{piped / slowest:>6.2f} {bound:>6.2f}",
                 flush=True,
             )
             del nets

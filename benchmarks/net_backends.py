@@ -38,10 +38,17 @@ class _OrtModule(nn.Module):
         self.session: Any = None
         self.keys: list[str] | None = None
 
+    def __getattr__(self, name: str) -> Any:
+        # the wrapped trunk's attributes (DD3D reads its backbone's strides)
+        try:
+            return super().__getattr__(name)
+        except AttributeError:
+            return getattr(self._modules["module"], name)
+
     def _export(self, inputs: tuple[torch.Tensor, ...]) -> None:
         import onnxruntime as ort
 
-        module = self.module
+        module = self.module.requires_grad_(False)  # (the tracer keeps no grad constants)
         sample = module(*inputs)
         if isinstance(sample, dict):
             self.keys = list(sample)

@@ -4,6 +4,8 @@ running ahead (and side by side), failures at their own frame, and no worker lef
 from __future__ import annotations
 
 import json
+import os
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -25,7 +27,13 @@ from motslam.data import Sequence
 from motslam.frame import FrameInput
 from motslam.frontends.merge import MergeConfig
 from motslam.frontends.neural import NeuralFrontend
-from motslam.frontends.neural_pipeline import NETWORK_COST, FramePipeline, split_threads
+from motslam.frontends.neural_pipeline import (
+    NETWORK_COST,
+    NICE_INCREMENT,
+    FramePipeline,
+    lower_priorities,
+    split_threads,
+)
 from motslam.labels import CLASS_IDS
 from motslam.loaders import SequenceLoader
 from motslam.run import SKIPPED, run_loader
@@ -280,6 +288,34 @@ def test_split_threads_follows_the_measured_costs() -> None:
     assert split_threads([], 4) == {}
     with pytest.raises(ValueError, match="threads"):
         split_threads(names, 0)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="per-thread nice values are Linux's")
+def test_workers_off_the_critical_path_run_at_a_lower_priority(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def priority(_: int) -> tuple[int, int]:
+        tid = threading.get_native_id()
+        return tid, os.getpriority(os.PRIO_PROCESS, tid)
+
+    base = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    pipe = FramePipeline(
+        lambda i: i, {"a": priority, "b": priority}, 0, 2, prefetch=1, nice={"a": 3}
+    )
+    out = pipe.get(0)
+    pipe.close()
+    assert out["a"][1] == min(base + 3, 19) and out["b"][1] == base
+    assert threading.get_native_id() not in (out["a"][0], out["b"][0])
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == base  # caller untouched
+    names = ["maskrcnn", "dd3d", "bts"]
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert lower_priorities(names, {n: 1 for n in names}) == {
+        "maskrcnn": NICE_INCREMENT,
+        "dd3d": NICE_INCREMENT,
+    }  # BTS, the costliest, keeps its priority
+    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    assert lower_priorities(names, split_threads(names, 15)) == {}  # a core each: no need
+    assert lower_priorities(names, split_threads(names, 16)) != {}  # the engine's core short
 
 
 # ---------------------------------------------------------------------- real networks

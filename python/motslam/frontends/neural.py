@@ -35,7 +35,7 @@ from motslam.frontends.merge import (
     MergeConfig,
     merge_raw_detections,
 )
-from motslam.frontends.neural_pipeline import FramePipeline, split_threads
+from motslam.frontends.neural_pipeline import FramePipeline, lower_priorities, split_threads
 from motslam.frontends.repair import RawDetections
 
 if TYPE_CHECKING:
@@ -94,7 +94,9 @@ class NeuralFrontend(Frontend):
         threads: torch threads of each network's worker with ``prefetch > 0``: a dict by
             network name, or a total split by cost
             (:func:`~motslam.frontends.neural_pipeline.split_threads`); default: the total is
-            the CPU count.
+            the CPU count. Where the workers' threads outnumber the cores, the networks but
+            the costliest run at a lower priority
+            (:func:`~motslam.frontends.neural_pipeline.lower_priorities`).
 
     The networks run once per frame (the last frame's outputs are kept, so ``front[i]`` runs
     them once); ``timings_ms`` collects each network's milliseconds per call. With prefetch,
@@ -148,6 +150,8 @@ class NeuralFrontend(Frontend):
             self.threads = {n: int(threads.get(n, 1)) for n in active}
         else:
             self.threads = split_threads(active, threads)
+        #: Nice increments of the workers (fewer cores than threads: the costliest network first).
+        self.nice = lower_priorities(active, self.threads)
         self._pipeline: FramePipeline | None = None
 
     @classmethod
@@ -249,7 +253,7 @@ class NeuralFrontend(Frontend):
         if self._pipeline is None or not self._pipeline.accepts(i):
             self.close()
             self._pipeline = FramePipeline(
-                self._image, stages, i, len(self), self.prefetch, self.threads
+                self._image, stages, i, len(self), self.prefetch, self.threads, self.nice
             )
         try:
             return self._pipeline.get(i)

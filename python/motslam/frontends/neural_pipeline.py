@@ -19,6 +19,7 @@ prefetch, and the frames after it still come.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 from collections.abc import Callable, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -64,10 +65,30 @@ def split_threads(
     return out
 
 
-def _set_torch_threads(count: int) -> None:
-    import torch
+#: How much lower the priority of the networks off the critical path is (:func:`lower_priorities`).
+NICE_INCREMENT = 5
 
-    torch.set_num_threads(count)
+
+def lower_priorities(names: list[str], threads: Mapping[str, int]) -> dict[str, int]:
+    """Nice increments of the workers: where the workers' threads outnumber the cores, every
+    network but the costliest runs at nice +5 (Linux, where a thread has its own nice value),
+    so that the slowest stage, which sets the frame rate, does not wait for a core while
+    networks with time to spare hold it; else none."""
+    cores = os.cpu_count() or 1
+    if not names or sys.platform != "linux" or sum(threads.values()) + 1 <= cores:
+        return {}
+    slowest = max(names, key=lambda n: NETWORK_COST.get(n, 1.0))
+    return {n: NICE_INCREMENT for n in names if n != slowest}
+
+
+def _init_worker(threads: int | None, nice: int) -> None:
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+    if nice:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + nice)
 
 
 class FramePipeline:
@@ -81,6 +102,7 @@ class FramePipeline:
         prefetch: how many frames after the one last handed out may be in flight (>= 1).
         threads: torch threads of each stage's worker (None: the stage's thread inherits
             torch's current count).
+        nice: nice increment of each stage's worker thread (Linux; :func:`lower_priorities`).
 
     :meth:`get` must be called with ``start, start+1, ...`` in order; :meth:`close` cancels
     what has not started, waits for what has, and joins every worker.
@@ -94,6 +116,7 @@ class FramePipeline:
         stop: int,
         prefetch: int,
         threads: Mapping[str, int] | None = None,
+        nice: Mapping[str, int] | None = None,
     ) -> None:
         if prefetch < 1:
             raise ValueError(f"prefetch: expected at least 1 for a pipeline, got {prefetch}")
@@ -113,8 +136,8 @@ class FramePipeline:
             self._workers[name] = ThreadPoolExecutor(
                 1,
                 thread_name_prefix=f"motslam-{name}",
-                initializer=None if count is None else _set_torch_threads,
-                initargs=() if count is None else (int(count),),
+                initializer=_init_worker,
+                initargs=(None if count is None else int(count), int((nice or {}).get(name, 0))),
             )
 
     def _issue_until(self, last: int) -> None:
