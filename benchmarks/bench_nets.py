@@ -139,7 +139,7 @@ def main() -> None:
             ):
                 torch.manual_seed(0)
                 net, call = builder(scale, fmt == "channels_last", proposals)
-                accelerate(name, net, backend, args.threads)
+                accelerate(name, net, backend)
                 wall, cpu = time_call(call, image, args.repeats)
                 print(
                     f"{name:<10} {scale:>5.2f} {fmt:<14} {backend:<12} "

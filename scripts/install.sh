@@ -3,7 +3,8 @@
 # Debian's packages, a virtual environment in .venv, and the package itself.
 #   scripts/install.sh          the package, its runtime dependencies, video input (PyAV) and
 #                               COCO masks (pycocotools)
-#   scripts/install.sh --dev    also the test tools, the neural-network stack (torch) and Ray
+#   scripts/install.sh --dev    also the test tools, the neural-network stack (torch, ONNX
+#                               Runtime) and Ray
 #                               (the benchmark suite, `motslam suite`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,7 +12,7 @@ cd "$(dirname "$0")/.."
 extras="[video,coco]"
 build_options=()
 if [[ "${1:-}" == "--dev" ]]; then
-  extras="[video,coco,neural,viz,suite,test]"
+  extras="[video,coco,neural,onnx,viz,suite,test]"
   # The C++ tests are built with the extension, in one fixed folder (build/release), so that
   # scripts/test.sh runs them without compiling the engine a second time.
   build_options=(-C build-dir=build/release -C cmake.define.MOTSLAM_BUILD_TESTS=ON)

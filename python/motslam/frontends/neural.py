@@ -171,7 +171,9 @@ class NeuralFrontend(Frontend):
 
         Files: :data:`WEIGHT_FILES` (``maskrcnn_r50_fpn.pth``, ``dd3d_dla34_kitti.pth``,
         ``bts_densenet161_kitti.pth``). ``options[name]`` are extra keyword arguments of that
-        network's constructor; ``prefetch`` and ``threads`` are the constructor's. Raises
+        network's constructor, except ``backend``: ``"onnxruntime"`` runs the network's trunk
+        on ONNX Runtime (:mod:`motslam.nets.onnx_runtime`, the ``onnx`` extra; default
+        ``"eager"``). ``prefetch`` and ``threads`` are the constructor's. Raises
         :class:`~motslam.nets.checkpoint.CheckpointError` (a ``ValueError``) naming every
         missing file before any network is built.
         """
@@ -190,7 +192,13 @@ class NeuralFrontend(Frontend):
                 + ", ".join(f"{WEIGHT_FILES[n]} ({n})" for n in NETWORKS)
                 + "; no weights are shipped)"
             )
-        opts = options or {}
+        opts = {name: dict(kwargs) for name, kwargs in (options or {}).items()}
+        backends = {name: opts.get(name, {}).pop("backend", "eager") for name in wanted}
+        for name, backend in backends.items():
+            if backend not in ("eager", "onnxruntime"):
+                raise ValueError(
+                    f"options: {name}.backend: expected 'eager' or 'onnxruntime', got {backend!r}"
+                )
         built: dict[str, Any] = {}
         if "maskrcnn" in paths:
             from motslam.nets.maskrcnn import MaskRCNN
@@ -206,6 +214,11 @@ class NeuralFrontend(Frontend):
             from motslam.nets.bts import BTS
 
             built["bts"] = BTS(paths["bts"], device=device, **opts.get("bts", {}))
+        for name, backend in backends.items():
+            if backend == "onnxruntime":
+                from motslam.nets.onnx_runtime import use_onnxruntime
+
+                use_onnxruntime(built[name])
         return cls(
             sequence, device=device, merge=merge, prefetch=prefetch, threads=threads, **built
         )
