@@ -17,7 +17,9 @@ each stage alone (ms/frame), the two runs (ms/frame, frames/s), ``ratio`` = pipe
 slowest stage alone (the target is at most 1.15), ``bound`` = the best ratio this many cores
 allow: max(1, CPU time of all stages / cores / CPU time of the slowest), and ``cores`` = the
 cores the process kept busy in each run (its CPU time over the wall time: below the CPU count
-on a machine shared with other jobs, which then bounds the ratio instead).
+on a machine shared with other jobs, which then bounds the ratio instead), and ``busy`` = the
+share of the pipelined run's timed wall time in which the slowest network was computing (1:
+the pipeline never left it waiting, whatever the machine's load).
 
 ``--compare-processes`` measures what chose threads over processes: the networks of the
 largest set run side by side on the same frames in threads and then in processes (one
@@ -233,7 +235,8 @@ def main() -> None:
             return
         header = (
             f"{'networks':<20} {'threads':<18} {'niced':<10} {'alone ms (each stage)':<44} "
-            f"{'sequential':>16} {'pipelined':>16} {'cores':>9} {'ratio':>6} {'bound':>6}"
+            f"{'sequential':>16} {'pipelined':>16} {'cores':>9} {'busy':>5} "
+            f"{'ratio':>6} {'bound':>6}"
         )
         print(header, flush=True)
         merge = MergeConfig(score_threshold=0.0, iou_threshold=0.0)
@@ -256,6 +259,12 @@ def main() -> None:
                     torch.set_num_threads(total)
                 out = Path(tmp) / f"out{prefetch}"
                 periods[prefetch], busy[prefetch], frames = run_period_ms(front, out)
+            # how much of the timed frames' wall time the slowest network was computing
+            # (1 = it never waited for input or a core the pipeline could have given it)
+            critical = max(names, key=lambda n: alone[n])
+            critical_busy = sum(front.timings_ms[critical][1:]) / (
+                periods[args.prefetch] * args.frames
+            )
             alone["engine"] = engine_ms(frames, seq.camera)
             slowest = max(alone.values())
             # the bound in CPU time, which the other jobs on a shared machine do not inflate
@@ -270,7 +279,7 @@ def main() -> None:
                 f"{', '.join(f'{k} {v:.0f}' for k, v in alone.items()):<44} "
                 f"{periods[0]:>7.0f} {1000 / periods[0]:>4.2f}/s "
                 f"{piped:>7.0f} {1000 / piped:>4.2f}/s "
-                f"{busy[0]:>4.2f}/{busy[args.prefetch]:>4.2f} "
+                f"{busy[0]:>4.2f}/{busy[args.prefetch]:>4.2f} {critical_busy:>5.2f} "
                 f"{piped / slowest:>6.2f} {bound:>6.2f}",
                 flush=True,
             )
