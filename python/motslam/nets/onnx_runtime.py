@@ -71,7 +71,14 @@ class OnnxRuntimeModule(nn.Module):
 
         buffer = io.BytesIO()
         with torch.no_grad():
-            torch.onnx.export(Flat(), inputs, buffer, dynamo=False, opset_version=OPSET)
+            # (a file object works with the TorchScript exporter; the stubs name paths only)
+            torch.onnx.export(
+                Flat(),
+                inputs,
+                buffer,  # type: ignore[arg-type]
+                dynamo=False,
+                opset_version=OPSET,
+            )
         options = ort.SessionOptions()
         options.intra_op_num_threads = torch.get_num_threads()
         options.inter_op_num_threads = 1
@@ -108,10 +115,11 @@ def use_onnxruntime(net: Any) -> Any:
     from motslam.nets.dd3d import DD3D
     from motslam.nets.maskrcnn import MaskRCNN
 
+    owner: Any = net
     if isinstance(net, BTS):
-        owner, attr, depth_only = net, "model", True
+        attr, depth_only = "model", True
     elif isinstance(net, (MaskRCNN, DD3D)):
-        owner, attr, depth_only = net, "backbone", False
+        attr, depth_only = "backbone", False
     else:
         raise ValueError(f"net: expected a MaskRCNN, DD3D or BTS, got {type(net).__name__}")
     if torch.device(net.device).type != "cpu":
