@@ -5,8 +5,8 @@ the engine by a bounded number of frames.
 reader thread loads the image, then every network runs on its own single-thread executor, so
 the three networks of a frame run at the same time, and frames ``t+1 .. t+prefetch`` run
 while the engine steps frame ``t``. Threads rather than processes: torch releases the GIL
-inside its operators and ``System.step`` releases it too, and measured on this CPU two
-networks in two threads run as fast as in two processes (docs/experiments.md, "Neural
+inside its operators and ``System.step`` releases it too, and measured on this CPU the three
+networks side by side ran as fast in threads as in processes (docs/experiments.md, "Neural
 pipeline"), without copying images and masks between processes.
 
 Each worker sets its own torch thread count (torch's OpenMP thread count is per calling
