@@ -43,7 +43,7 @@ def split_threads(
     """
     if not names:
         return {}
-    total = os.cpu_count() or 1 if total is None else int(total)
+    total = (os.cpu_count() or 1) if total is None else int(total)
     if total < 1:
         raise ValueError(f"threads: expected a positive total, got {total}")
     weights = {n: float((cost or NETWORK_COST).get(n, 1.0)) for n in names}
@@ -70,8 +70,9 @@ NICE_INCREMENT = 5
 
 
 def lower_priorities(names: list[str], threads: Mapping[str, int]) -> dict[str, int]:
-    """Nice increments of the workers: where the workers' threads outnumber the cores, every
-    network but the costliest runs at nice +5 (Linux, where a thread has its own nice value),
+    """Nice increments of the workers: where the workers' threads and the engine's outnumber
+    the cores, every network but the costliest runs at nice +5 (Linux, where a thread has its
+    own nice value),
     so that the slowest stage, which sets the frame rate, does not wait for a core while
     networks with time to spare hold it; else none."""
     cores = os.cpu_count() or 1
