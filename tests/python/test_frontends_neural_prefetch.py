@@ -398,3 +398,23 @@ def test_cuda_prefetch_matches_the_synchronous_run(sequence: Sequence) -> None:
         np.testing.assert_allclose(b.depth, a.depth, rtol=1e-4)
         np.testing.assert_allclose(b.detections.boxes3d, a.detections.boxes3d, rtol=1e-4)
     assert not workers()
+
+
+def test_device_moves_every_network(sequence: Sequence) -> None:
+    """``device`` moves the three networks (BTS included, which is not a torch module); the
+    meta device stands in for a GPU, which no machine of this project has."""
+    torch = pytest.importorskip("torch")
+    from motslam.nets.bts import BTS
+    from motslam.nets.dd3d import DD3D
+    from motslam.nets.maskrcnn import MaskRCNN
+
+    nets = {
+        "maskrcnn": MaskRCNN(random_init=True),
+        "dd3d": DD3D(random_init=True),
+        "bts": BTS(random_init=True),
+    }
+    front = NeuralFrontend(sequence, device="meta", prefetch=2, **nets)
+    for name, net in nets.items():
+        devices = {p.device.type for p in net.parameters()}
+        assert devices == {"meta"}, name
+    assert front.bts is nets["bts"] and nets["bts"].device == torch.device("meta")

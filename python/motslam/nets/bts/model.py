@@ -4,6 +4,7 @@ Estimation"): the network (:class:`BtsModel`) and its inference face (:class:`BT
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +116,17 @@ class BTS:
         self.model.eval().requires_grad_(False).to(self.device)
         if channels_last:
             self.model.to(memory_format=torch.channels_last)
+
+    def to(self, device: str | torch.device) -> BTS:
+        """Move the network to ``device`` (inputs follow it; :meth:`predict` returns on the CPU),
+        as a torch module's ``.to`` does, so that front-ends move BTS with the other networks."""
+        self.device = torch.device(device)
+        self.model.to(self.device)
+        return self
+
+    def parameters(self) -> Iterator[torch.nn.Parameter]:
+        """The network's parameters (torch's module interface)."""
+        return self.model.parameters()
 
     def forward(self, image: torch.Tensor, focal: float) -> torch.Tensor:
         """Network depth (1,1,H,W) metres for a normalised (1,3,H,W) tensor, H, W multiples
