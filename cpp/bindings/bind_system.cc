@@ -402,7 +402,8 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
                             "A confirmed SORT track matched to a detection of the frame.")
       .def_readonly("track_id", &TrackedObject::track_id, "Stable id, >= 1.")
       .def_readonly("label", &TrackedObject::label, "Class id (motslam.labels).")
-      .def_readonly("score", &TrackedObject::score, "The matched detection's score.")
+      .def_readonly("score", &TrackedObject::score,
+                    "The score of the track's last matched detection.")
       .def_property_readonly(
           "box",
           [](const TrackedObject& o) {
@@ -413,7 +414,8 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
           },
           "(4,) float64 x1 y1 x2 y2 (px), the Kalman filter's box.")
       .def_readonly("detection_index", &TrackedObject::detection_index,
-                    "Index of the matched detection in the step's input.")
+                    "Index of the matched detection in the step's input; -1 for a track "
+                    "reported while missed (Config.report_missed_frames).")
       .def_readonly("has_pose", &TrackedObject::has_pose,
                     "The object has a 3D pose (Config.object_states, a 3D box seen so far).")
       .def_property_readonly(
@@ -455,7 +457,9 @@ numbers the range (lo, hi, lo_open, hi_open) and the form error messages give.)d
                     "anchored at the predicted pose).")
       .def_readonly("objects", &PyStepResult::objects,
                     "motslam mode: list of TrackedObject, the confirmed tracks matched in "
-                    "this frame (increasing track_id); empty in other modes.")
+                    "this frame (the tentative ones too with Config.report_tentative_objects, "
+                    "the missed ones with Config.report_missed_frames; increasing track_id); "
+                    "empty in other modes.")
       .def_readonly("num_object_keypoints", &PyStepResult::num_object_keypoints,
                     "Keypoints on detected objects (static ones included).")
       .def_readonly("num_static_object_keypoints", &PyStepResult::num_static_object_keypoints,

@@ -106,6 +106,12 @@ StandingObjectFusionOptions standing_object_fusion_options(const Config& c) {
   return o;
 }
 
+SortConfig sort_options(const Config& c) {
+  SortConfig o = c.sort;
+  o.high_score = c.sort_low_score < c.min_detection_score ? c.min_detection_score : 0.0;
+  return o;
+}
+
 World3dOptions world3d_options(const Config& c) {
   World3dOptions o;
   o.giou_threshold = c.world3d_giou_threshold;

@@ -55,7 +55,7 @@ System::System(const Config& config)
       tracker_(std::make_unique<Tracker>(config, *map_)),
       object_tracker_(std::make_unique<ObjectTracker>(config, *object_map_)),
       mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
-      sort_(config.sort),
+      sort_(sort_options(config)),
       world3d_(world3d_options(config)),
       static_objects_(static_object_options(config)) {}
 
@@ -332,6 +332,12 @@ StepResult System::step(const FrameInput& input) {
   return out;
 }
 
+bool System::reported_while_missed(const Track& t) const {
+  return t.confirmed && t.hits >= 2 && t.time_since_update >= 1 &&
+         t.time_since_update <= config_.report_missed_frames && t.box.allFinite() &&
+         t.box(2) > t.box(0) && t.box(3) > t.box(1);
+}
+
 void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
   for (TrackedObject& t : out.objects) {
     if (!t.confirmed) {
@@ -393,9 +399,8 @@ void System::update_static_objects(const Frame& frame,
 void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
                            std::vector<ObjectMeasurement>& measurements) {
   const bool world3d = config_.association == Association::kWorld3d;
-  const double min_score =
-      world3d ? std::min(config_.world3d_low_score, config_.min_detection_score)
-              : config_.min_detection_score;
+  const double min_score = std::min(world3d ? config_.world3d_low_score : config_.sort_low_score,
+                                    config_.min_detection_score);
   std::vector<int> kept;  // boxes are valid (check_frame_input)
   for (int k = 0; k < d.size(); ++k) {
     if (d.scores(k) >= min_score) kept.push_back(k);
@@ -418,33 +423,37 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     // frame's 3D boxes for the matching; fuse() redoes it with the final pose.
     const std::optional<SE3> T_cw = tracker_->predicted_T_cw();
     tracks = world3d_.update(wd, T_cw ? T_cw->inverse() : SE3());
-    // Low-score detections that extend no track are dropped, as SORT never saw them.
-    std::vector<int> index(static_cast<size_t>(nk), -1);
-    for (const Track& t : tracks) {
-      if (t.detection_index >= 0) index[static_cast<size_t>(t.detection_index)] = 0;
-    }
-    std::vector<int> used;
+  } else {
+    const int nk = static_cast<int>(kept.size());
+    SortTracker::Boxes boxes(nk, 4);
+    Eigen::VectorXd scores(nk);
+    Eigen::VectorXi labels(nk);
     for (int j = 0; j < nk; ++j) {
-      if (index[static_cast<size_t>(j)] == 0 || wd.scores(j) >= config_.min_detection_score) {
-        index[static_cast<size_t>(j)] = static_cast<int>(used.size());
-        used.push_back(kept[j]);
-      }
+      boxes.row(j) = d.boxes.row(kept[j]);
+      scores(j) = d.scores(kept[j]);
+      labels(j) = d.labels(kept[j]);
     }
-    for (Track& t : tracks) {
-      if (t.detection_index >= 0) t.detection_index = index[static_cast<size_t>(t.detection_index)];
-    }
-    kept = used;
+    tracks = sort_.update(boxes, scores, labels);
   }
+  // Low-score detections that extend no track are dropped, as if the tracker never saw them.
+  std::vector<int> index(kept.size(), -1);
+  for (const Track& t : tracks) {
+    if (t.detection_index >= 0) index[static_cast<size_t>(t.detection_index)] = 0;
+  }
+  std::vector<int> used;
+  for (size_t j = 0; j < kept.size(); ++j) {
+    if (index[j] == 0 || d.scores(kept[j]) >= config_.min_detection_score) {
+      index[j] = static_cast<int>(used.size());
+      used.push_back(kept[j]);
+    }
+  }
+  for (Track& t : tracks) {
+    if (t.detection_index >= 0) t.detection_index = index[static_cast<size_t>(t.detection_index)];
+  }
+  kept = used;
   const int n = static_cast<int>(kept.size());
   SortTracker::Boxes boxes(n, 4);
-  Eigen::VectorXd scores(n);
-  Eigen::VectorXi labels(n);
-  for (int j = 0; j < n; ++j) {
-    boxes.row(j) = d.boxes.row(kept[j]);
-    scores(j) = d.scores(kept[j]);
-    labels(j) = d.labels(kept[j]);
-  }
-  if (!world3d) tracks = sort_.update(boxes, scores, labels);
+  for (int j = 0; j < n; ++j) boxes.row(j) = d.boxes.row(kept[j]);
   measurements.clear();
   for (const Track& t : tracks) {
     ObjectMeasurement m;
@@ -467,7 +476,10 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     }
   }
   for (const Track& t : tracks) {
-    if (t.detection_index < 0 || (!t.confirmed && !config_.report_tentative_objects)) continue;
+    if (t.detection_index < 0 ? !reported_while_missed(t)
+                              : !t.confirmed && !config_.report_tentative_objects) {
+      continue;
+    }
     TrackedObject o;
     o.confirmed = t.confirmed;
     o.is_static = static_ids.count(t.track_id) > 0;
@@ -475,7 +487,8 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     o.label = t.label;
     o.score = t.score;
     o.box = t.box;
-    o.detection_index = kept[static_cast<size_t>(t.detection_index)];
+    o.detection_index =
+        t.detection_index < 0 ? -1 : kept[static_cast<size_t>(t.detection_index)];
     out.objects.push_back(o);
   }
   // A detector misses objects for runs of frames: a confirmed track missed for at most

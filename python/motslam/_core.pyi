@@ -448,9 +448,10 @@ class SortConfig:
         min_hits: typing.SupportsInt | typing.SupportsIndex = 1,
         class_aware: bool = True,
         persistent_confirmation: bool = True,
+        high_score: typing.SupportsFloat | typing.SupportsIndex = 0.0,
     ) -> None:
         """
-        Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0 and min_hits >= 0.
+        Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.
         """
     def __repr__(self) -> str: ...
     @property
@@ -460,6 +461,13 @@ class SortConfig:
         """
     @class_aware.setter
     def class_aware(self, arg0: bool) -> None: ...
+    @property
+    def high_score(self) -> float:
+        """
+        Detections scoring under this only extend tracks the first stage left unmatched (ByteTrack) and never start one; 0: off.
+        """
+    @high_score.setter
+    def high_score(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def iou_threshold(self) -> float:
         """
@@ -1228,6 +1236,13 @@ class Config:
     @relocalization_ratio.setter
     def relocalization_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def report_missed_frames(self) -> int:
+        """
+        A confirmed track matched at least twice and missed by the detector for at most this many frames is still reported, with its predicted box and its object state (AB3DMOT reports its tracks for max_age - 1 missed frames); 0: matched tracks only (the paper).
+        """
+    @report_missed_frames.setter
+    def report_missed_frames(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
     def report_tentative_objects(self) -> bool:
         """
         Also report tentative (not yet confirmed) tracks in out.objects, posed from their detection.
@@ -1248,6 +1263,13 @@ class Config:
         """
     @sort.setter
     def sort(self, arg0: SortConfig) -> None: ...
+    @property
+    def sort_low_score(self) -> float:
+        """
+        association sort2d: detections from this score up to min_detection_score may extend tracks the first stage left unmatched (ByteTrack's second stage) but never start one; >= min_detection_score: off (the paper).
+        """
+    @sort_low_score.setter
+    def sort_low_score(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def static_object_max_speed(self) -> float:
         """
@@ -1355,7 +1377,7 @@ class TrackedObject:
     @property
     def detection_index(self) -> int:
         """
-        Index of the matched detection in the step's input.
+        Index of the matched detection in the step's input; -1 for a track reported while missed (Config.report_missed_frames).
         """
     @property
     def dims(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1390,7 +1412,7 @@ class TrackedObject:
     @property
     def score(self) -> float:
         """
-        The matched detection's score.
+        The score of the track's last matched detection.
         """
     @property
     def track_id(self) -> int:
@@ -1440,7 +1462,7 @@ class StepResult:
     @property
     def objects(self) -> list[TrackedObject]:
         """
-        motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (increasing track_id); empty in other modes.
+        motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (the tentative ones too with Config.report_tentative_objects, the missed ones with Config.report_missed_frames; increasing track_id); empty in other modes.
         """
     @property
     def timings(self) -> dict[str, float]:

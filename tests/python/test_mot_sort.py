@@ -119,6 +119,7 @@ class RefSort:
     iou_threshold: float
     class_aware: bool
     persistent: bool
+    high_score: float = 0.0  # ByteTrack's split: lower detections only extend tracks
 
     def __post_init__(self) -> None:
         self.tracks: list[RefTrack] = []
@@ -126,24 +127,45 @@ class RefSort:
         self.next_id = 1
         self.reported: list[int] = []  # ids sort.py itself would return this frame
 
+    def tracks_of_detection(self, d: int) -> int:
+        return sum(t.time_since_update == 0 and t.detection_index == d for t in self.tracks)
+
+    def _associate(
+        self,
+        boxes: FloatArray,
+        scores: FloatArray,
+        labels: npt.NDArray[np.int64],
+        dets: list[int],
+        free: list[int],
+    ) -> list[int]:
+        """Hungarian + gate of detections ``dets`` and tracks ``free``; the tracks left."""
+        if not dets or not free:
+            return free
+        trks = np.array([self.tracks[k].box for k in free]).reshape(-1, 4)
+        iou = _iou_batch(boxes[dets], trks)
+        if self.class_aware:
+            same = labels[dets][:, None] == np.array([self.tracks[k].label for k in free])[None]
+            iou = np.where(same, iou, 0.0)
+        rows, cols = linear_sum_assignment(-iou)
+        taken = set()
+        for i, j in zip(rows, cols, strict=True):
+            if iou[i, j] < self.iou_threshold:
+                continue
+            d = dets[i]
+            self.tracks[free[j]].update(boxes[d], float(scores[d]), int(d))
+            taken.add(free[j])
+        return [k for k in free if k not in taken]
+
     def update(self, boxes: FloatArray, scores: FloatArray, labels: npt.NDArray[np.int64]) -> None:
         self.frame_count += 1
         predicted = [t.predict() for t in self.tracks]
         keep = [i for i, p in enumerate(predicted) if np.all(np.isfinite(p))]
         self.tracks = [self.tracks[i] for i in keep]
-        trks = np.array([predicted[i] for i in keep]).reshape(-1, 4)
-        unmatched = set(range(len(boxes)))
-        if len(boxes) and len(trks):
-            iou = _iou_batch(boxes, trks)
-            if self.class_aware:
-                same = labels[:, None] == np.array([t.label for t in self.tracks])[None, :]
-                iou = np.where(same, iou, 0.0)
-            rows, cols = linear_sum_assignment(-iou)
-            for d, k in zip(rows, cols, strict=True):
-                if iou[d, k] < self.iou_threshold:
-                    continue
-                self.tracks[k].update(boxes[d], float(scores[d]), int(d))
-                unmatched.discard(int(d))
+        high = [d for d in range(len(boxes)) if scores[d] >= self.high_score]
+        low = [d for d in range(len(boxes)) if scores[d] < self.high_score]
+        free = self._associate(boxes, scores, labels, high, list(range(len(self.tracks))))
+        self._associate(boxes, scores, labels, low, free)
+        unmatched = {d for d in high if self.tracks_of_detection(d) == 0}
         for d in sorted(unmatched):
             self.tracks.append(
                 RefTrack(boxes[d], int(labels[d]), float(scores[d]), self.next_id, d)
@@ -170,6 +192,7 @@ def _compare(
         iou_threshold=float(config["iou_threshold"]),
         class_aware=bool(config["class_aware"]),
         persistent=bool(config["persistent_confirmation"]),
+        high_score=float(config.get("high_score", 0.0)),
     )
     counts = {"frames": 0, "matches": 0, "births": 0, "max_tracks": 0}
     for f, (boxes, scores, labels) in enumerate(stream):
@@ -287,11 +310,13 @@ def test_sort_matches_reference_on_synthetic_streams(seed: int, config: dict[str
     assert counts["max_tracks"] >= 6
 
 
-def _rrc_stream(seq: str) -> list[tuple[FloatArray, FloatArray, npt.NDArray[np.int64]]]:
+def _rrc_stream(
+    seq: str, min_score: float = 0.9
+) -> list[tuple[FloatArray, FloatArray, npt.NDArray[np.int64]]]:
     parts = []
     for cid, name in ((1, "Car"), (2, "Pedestrian")):
         d = md.read_rrc_detections(TRACKING / "rrc_2d_dets" / name / f"{seq}.txt", name)
-        keep = d.score >= 0.9
+        keep = d.score >= min_score
         parts.append((d.frame[keep], d.bbox[keep], d.score[keep], np.full(keep.sum(), cid)))
     frame = np.concatenate([p[0] for p in parts])
     box = np.concatenate([p[1] for p in parts])
@@ -315,6 +340,27 @@ def test_sort_matches_reference_on_rrc_detections(seq: str) -> None:
         counts = _compare(stream, config)
         assert counts["frames"] == len(stream)
         assert counts["matches"] > len(stream)  # more than one matched track per frame
+
+
+@pytest.mark.parametrize("seq", ["0000", "0005"])
+def test_low_score_stage_matches_reference_on_rrc_detections(seq: str) -> None:
+    """ByteTrack's second stage (SortConfig.high_score) on RRC's boxes from score 0.5: the
+    engine agrees with the reference frame by frame, and low boxes extend tracks."""
+    if not (TRACKING / "rrc_2d_dets").is_dir():
+        pytest.skip(f"shared KITTI tracking detections not found at {TRACKING}")
+    stream = _rrc_stream(seq, min_score=0.5)
+    config = dict(CONFIGS[1], high_score=0.9)
+    _compare(stream, config)
+    tracker = _core.SortTracker(_core.SortConfig(**config))
+    extended = born_low = 0
+    for boxes, scores, labels in stream:
+        ids_before = {t.track_id for t in tracker.tracks()}
+        for t in tracker.update(boxes, scores, labels):
+            if t.detection_index >= 0 and scores[t.detection_index] < 0.9:
+                extended += t.track_id in ids_before
+                born_low += t.track_id not in ids_before
+    assert born_low == 0
+    assert extended > 10  # 0000: many, 0005: 17
 
 
 def test_linear_assignment_matches_scipy() -> None:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from motslam.data import Sequence, decode_instances, read_depth_png
-from motslam.labels import CLASS_IDS
+from motslam.labels import CLASS_IDS, MOTS_IGNORE
+from motslam.sim.pipeline import LABEL_RANGE_M
 from motslam.sim import SCENARIOS, generate, write_preview
 
 W, H = 320, 96
@@ -89,8 +90,13 @@ def test_labels_agree_with_instance_masks(sequences: dict[str, Path]) -> None:
             inst = _instances(seq, i)
             classes, ids = decode_instances(inst)
             rows = labels.for_frame(i)
-            seen = set()
+            ignore = classes == MOTS_IGNORE // 1000
+            seen = {(MOTS_IGNORE // 1000, 0)} if ignore.any() else set()
             for k in range(len(rows)):
+                if rows.type[k] == "DontCare":  # an object beyond the labelling range
+                    x1, y1, x2, y2 = rows.bbox[k].astype(int)
+                    assert ignore[max(y1, 0) : y2 + 1, max(x1, 0) : x2 + 1].any()
+                    continue
                 tid = int(rows.track_id[k])
                 cid = CLASS_IDS[str(rows.type[k])]
                 mask = (classes == cid) & (ids == tid)
@@ -105,6 +111,21 @@ def test_labels_agree_with_instance_masks(sequences: dict[str, Path]) -> None:
             obj = inst > 0
             present = {(int(c), int(t)) for c, t in zip(classes[obj], ids[obj], strict=True)}
             assert present == seen
+
+
+def test_objects_beyond_the_labelling_range_are_dontcare(sequences: dict[str, Path]) -> None:
+    """KITTI labels what its scanner reached: farther objects are DontCare regions."""
+    far = 0
+    for name in ("urban", "parked", "highway"):
+        labels = Sequence(sequences[name]).labels
+        assert labels is not None
+        dc = labels.type == "DontCare"
+        far += int(dc.sum())
+        assert np.all(labels.track_id[dc] == -1)
+        loc = np.asarray(labels.location)[~dc]
+        assert np.all(np.hypot(loc[:, 0], loc[:, 2]) <= LABEL_RANGE_M)
+        assert np.hypot(loc[:, 0], loc[:, 2]).max() > 0.5 * LABEL_RANGE_M
+    assert far > 0
 
 
 def test_depth_png_matches_label_depth(sequences: dict[str, Path]) -> None:

@@ -252,21 +252,28 @@ ValueError for NaN or -inf entries or a non-2D cost.)doc");
   py::class_<SortConfig> sort_config(m, "SortConfig",
                                      "Settings of SortTracker (see sort_tracker.h).");
   sort_config.def(py::init([](double iou_threshold, int max_age, int min_hits,
-                              bool class_aware, bool persistent_confirmation) {
+                              bool class_aware, bool persistent_confirmation,
+                              double high_score) {
                     SortConfig c;
                     c.iou_threshold = iou_threshold;
                     c.max_age = max_age;
                     c.min_hits = min_hits;
                     c.class_aware = class_aware;
                     c.persistent_confirmation = persistent_confirmation;
+                    c.high_score = high_score;
                     c.validate();
                     return c;
                   }),
                   py::arg("iou_threshold") = d.iou_threshold, py::arg("max_age") = d.max_age,
                   py::arg("min_hits") = d.min_hits, py::arg("class_aware") = d.class_aware,
                   py::arg("persistent_confirmation") = d.persistent_confirmation,
+                  py::arg("high_score") = d.high_score,
                   "Raises ValueError naming the field unless 0 <= iou_threshold <= 1, "
-                  "max_age >= 0 and min_hits >= 0.");
+                  "max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.");
+  // Not a Config field: System sets it from min_detection_score and sort_low_score.
+  sort_config.def_readwrite("high_score", &SortConfig::high_score,
+                            "Detections scoring under this only extend tracks the first stage "
+                            "left unmatched (ByteTrack) and never start one; 0: off.");
   // The attributes and their docs come from Config's field table (config.h).
   visit_config_fields([&](const auto& f) {
     using F = std::decay_t<decltype(f)>;
@@ -279,7 +286,8 @@ ValueError for NaN or -inf entries or a non-2D cost.)doc");
         return "SortConfig(iou_threshold=" + std::to_string(c.iou_threshold) +
                ", max_age=" + std::to_string(c.max_age) + ", min_hits=" +
                std::to_string(c.min_hits) + ", class_aware=" + (c.class_aware ? "True" : "False") +
-               ", persistent_confirmation=" + (c.persistent_confirmation ? "True" : "False") + ")";
+               ", persistent_confirmation=" + (c.persistent_confirmation ? "True" : "False") +
+               ", high_score=" + std::to_string(c.high_score) + ")";
       });
 
   py::class_<Track>(m, "Track", "One live track of SortTracker (read-only).")

@@ -112,7 +112,8 @@ struct Config {
   // --- objects (kMotslam only; kRgbd, the paper's baseline, and kMono ignore detections) ---
   double min_detection_score = 0.9;
   Association association = Association::kSort2d;
-  SortConfig sort;
+  SortConfig sort;  // its high_score is set from min_detection_score and sort_low_score
+  double sort_low_score = 0.9;
   /// world3d association (world3d_tracker.h); its high score is min_detection_score.
   double world3d_giou_threshold = -0.2;
   double world3d_iou_threshold = 0.3;
@@ -125,6 +126,7 @@ struct Config {
   int mask_margin_px = 10;
   /// Detectors miss a car for a few frames, and its points would then enter the background map.
   int missed_track_frames = 4;
+  int report_missed_frames = 0;
 
   // --- object states, foreground points and the object local BA (kMotslam only) ---
   bool object_states = true;
@@ -195,6 +197,9 @@ struct Config {
 StaticObjectOptions static_object_options(const Config& config);
 StandingObjectFusionOptions standing_object_fusion_options(const Config& config);
 World3dOptions world3d_options(const Config& config);
+/// Config::sort with its high_score: min_detection_score when sort_low_score is under it (the
+/// low-score stage on), else 0.
+SortConfig sort_options(const Config& config);
 /// The pose-only optimisation of an object on its foreground points.
 PoseOptimizerOptions object_pose_options(const Config& config);
 
@@ -420,6 +425,10 @@ void visit_config_fields(V&& v) {
          "A detection only matches tracks of its label."));
   v(sort("persistent_confirmation", &SortConfig::persistent_confirmation, yes_no,
          "A confirmed track stays confirmed until erased."));
+  v(f("sort_low_score", &C::sort_low_score, R::closed(0.0, 1.0),
+      "association sort2d: detections from this score up to min_detection_score may extend "
+      "tracks the first stage left unmatched (ByteTrack's second stage) but never start one; "
+      ">= min_detection_score: off (the paper)."));
   v(f("world3d_giou_threshold", &C::world3d_giou_threshold, R::closed(-1.0, 1.0),
       "association world3d: 3D pairs with GIoU below this are not matched."));
   v(f("world3d_iou_threshold", &C::world3d_iou_threshold, R::closed(0.0, 1.0),
@@ -440,6 +449,10 @@ void visit_config_fields(V&& v) {
   v(f("missed_track_frames", &C::missed_track_frames, R::at_least(0),
       "A confirmed track missed for at most this many frames labels the keypoints in its "
       "predicted box."));
+  v(f("report_missed_frames", &C::report_missed_frames, R::at_least(0),
+      "A confirmed track matched at least twice and missed by the detector for at most this "
+      "many frames is still reported, with its predicted box and its object state (AB3DMOT "
+      "reports its tracks for max_age - 1 missed frames); 0: matched tracks only (the paper)."));
   v(f("object_states", &C::object_states, yes_no,
       "motslam mode: estimate each confirmed track's 3D state (pose, size, velocity, "
       "foreground points); False: 2D tracks only."));

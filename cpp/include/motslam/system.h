@@ -78,7 +78,8 @@ struct TrackedObject {
   int label = 0;               ///< class id
   double score = 0.0;          ///< the matched detection's score
   Eigen::Vector4d box = Eigen::Vector4d::Zero();  ///< x1 y1 x2 y2 (px), the filter's box
-  int detection_index = -1;    ///< index of the matched detection in the step's input
+  int detection_index = -1;    ///< index of the matched detection in the step's input; -1
+                               ///< for a track reported while missed
   /// The object's 3D state at the end of the step (after the keyframe's local BA): pose
   /// (object -> world; identity when has_pose is false), size h, w, l (m; zero before its first
   /// 3D box), world-frame linear velocity (m/s), where the pose came from and the foreground
@@ -133,7 +134,8 @@ struct StepResult {
   int num_tracked = 0;      ///< inlier map points of the frame
   bool is_keyframe = false;
   /// kMotslam: the confirmed tracks matched in this frame (and the tentative ones with
-  /// Config.report_tentative_objects), in increasing track id; else empty.
+  /// Config.report_tentative_objects, the missed ones with Config.report_missed_frames), in
+  /// increasing track id; else empty.
   std::vector<TrackedObject> objects;
   /// Keypoints labelled as objects, kMotslam only: kept out of the camera tracking unless ...
   int num_object_keypoints = 0;
@@ -188,13 +190,17 @@ class System {
   }
 
  private:
-  /// kMotslam: SORT on the detections scoring at least min_detection_score (degenerate boxes
-  /// dropped too), or with association world3d the World3dTracker on those from
-  /// world3d_low_score (the low ones kept only where they extend a track), then the frame's
+  /// kMotslam: SORT on the detections scoring at least min_detection_score, or from
+  /// sort_low_score with its low-score stage; or with association world3d the World3dTracker
+  /// on those from world3d_low_score (the low ones kept only where they extend a track, in
+  /// either association), then the frame's
   /// keypoint labels from the instance map (or the boxes).
   /// `measurements` receives every live track for the object engine.
   void track_objects(const Detections& detections, Frame& frame, StepResult& out,
                      std::vector<ObjectMeasurement>& measurements);
+  /// A confirmed track the detector missed in this frame is still reported (its predicted box,
+  /// its object state) for up to Config::report_missed_frames frames, once matched twice.
+  bool reported_while_missed(const Track& t) const;
   /// The 3D state of the frame's objects into out.objects (after local mapping; T_wc: the
   /// frame's final pose).
   void fill_object_states(StepResult& out, const SE3& T_wc) const;

@@ -21,6 +21,10 @@ void SortConfig::validate() const {
   if (min_hits < 0) {
     throw std::invalid_argument("min_hits: expected >= 0, got " + std::to_string(min_hits));
   }
+  if (!(high_score >= 0.0 && high_score <= 1.0)) {
+    throw std::invalid_argument("high_score: expected a value in [0, 1], got " +
+                                std::to_string(high_score));
+  }
 }
 
 double box_iou(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
@@ -96,39 +100,15 @@ std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd
                                 [](const Entry& e) { return !e.track.box.allFinite(); }),
                  entries_.end());
 
-  // 2. Assignment on 1 - IoU, then the IoU gate.
-  const int m = static_cast<int>(entries_.size());
+  // 2. Assignment on 1 - IoU, then the IoU gate; 3b. the low-score stage.
   std::vector<char> det_matched(n, 0);
-  if (n > 0 && m > 0) {
-    Eigen::MatrixXd iou(n, m);
-    for (int d = 0; d < n; ++d) {
-      const Eigen::Vector4d db = boxes.row(d).transpose();
-      for (int k = 0; k < m; ++k) {
-        const Track& t = entries_[k].track;
-        iou(d, k) = (config_.class_aware && labels(d) != t.label) ? 0.0 : box_iou(db, t.box);
-      }
-    }
-    const Eigen::MatrixXd cost = Eigen::MatrixXd::Ones(n, m) - iou;
-    const Assignment a = linear_assignment(cost);
-    for (int p = 0; p < a.size(); ++p) {
-      const int d = a.rows[p], k = a.cols[p];
-      if (iou(d, k) < config_.iou_threshold) continue;
-      // 3. Update the matched track.
-      Entry& e = entries_[k];
-      e.filter.update(boxes.row(d).transpose());
-      Track& t = e.track;
-      t.hits += 1;
-      t.hit_streak += 1;
-      t.time_since_update = 0;
-      t.score = scores(d);
-      t.detection_index = d;
-      t.box = e.filter.box();
-      det_matched[d] = 1;
-    }
-  }
+  std::vector<int> high, low;
+  for (int d = 0; d < n; ++d) (scores(d) >= config_.high_score ? high : low).push_back(d);
+  associate(boxes, scores, labels, high, det_matched);
+  if (!low.empty()) associate(boxes, scores, labels, low, det_matched);
 
   // 4. New tracks, in detection order.
-  for (int d = 0; d < n; ++d) {
+  for (int d : high) {
     if (det_matched[d]) continue;
     const Eigen::Vector4d db = boxes.row(d).transpose();
     Entry e{Track{}, BoxKalmanFilter(db), false};
@@ -140,6 +120,46 @@ std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd
   confirm_and_erase(entries_, frame_count_, config_.min_hits, config_.max_age,
                     config_.persistent_confirmation);
   return tracks();
+}
+
+void SortTracker::associate(const Boxes& boxes, const Eigen::VectorXd& scores,
+                            const Eigen::VectorXi& labels, const std::vector<int>& detections,
+                            std::vector<char>& det_matched) {
+  // The tracks no detection has taken in this frame yet (time_since_update 0 marks a match).
+  std::vector<int> free_tracks;
+  for (int k = 0; k < static_cast<int>(entries_.size()); ++k) {
+    if (entries_[k].track.time_since_update > 0) free_tracks.push_back(k);
+  }
+  const int n = static_cast<int>(detections.size());
+  const int m = static_cast<int>(free_tracks.size());
+  if (n == 0 || m == 0) return;
+  Eigen::MatrixXd iou(n, m);
+  for (int i = 0; i < n; ++i) {
+    const int d = detections[i];
+    const Eigen::Vector4d db = boxes.row(d).transpose();
+    for (int j = 0; j < m; ++j) {
+      const Track& t = entries_[free_tracks[j]].track;
+      iou(i, j) = (config_.class_aware && labels(d) != t.label) ? 0.0 : box_iou(db, t.box);
+    }
+  }
+  const Eigen::MatrixXd cost = Eigen::MatrixXd::Ones(n, m) - iou;
+  const Assignment a = linear_assignment(cost);
+  for (int p = 0; p < a.size(); ++p) {
+    const int i = a.rows[p], j = a.cols[p];
+    if (iou(i, j) < config_.iou_threshold) continue;
+    // 3. Update the matched track.
+    const int d = detections[i];
+    Entry& e = entries_[free_tracks[j]];
+    e.filter.update(boxes.row(d).transpose());
+    Track& t = e.track;
+    t.hits += 1;
+    t.hit_streak += 1;
+    t.time_since_update = 0;
+    t.score = scores(d);
+    t.detection_index = d;
+    t.box = e.filter.box();
+    det_matched[d] = 1;
+  }
 }
 
 }  // namespace motslam

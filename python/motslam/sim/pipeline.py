@@ -28,6 +28,10 @@ KITTI_SIZE = (1242, 375)
 KITTI_K = np.array([[721.5377, 0.0, 609.5593], [0.0, 721.5377, 172.854], [0.0, 0.0, 1.0]])
 #: Strength of the detail texture on objects.
 DETAIL_GAIN = 0.6
+#: KITTI labels what its laser scanner reached (its devkit: DontCare marks objects too far away
+#: to be labelled); 99.9 % of the labelled objects of tracking 0000-0010 lie within 82 m. A
+#: synthetic object farther than this (ground distance, m) is written as a DontCare region.
+LABEL_RANGE_M = 80.0
 
 
 def scale_intrinsics(K: Array, size: tuple[int, int], width: int, height: int) -> Array:
@@ -57,8 +61,16 @@ class FrameResult:
 class SceneRenderer:
     """A scene script uploaded to a renderer: renders and labels frame by frame."""
 
-    def __init__(self, scene: SceneScript, K: Array, width: int, height: int) -> None:
+    def __init__(
+        self,
+        scene: SceneScript,
+        K: Array,
+        width: int,
+        height: int,
+        label_range: float | None = LABEL_RANGE_M,
+    ) -> None:
         self.scene = scene
+        self.label_range = label_range
         self.K = K
         self.width = width
         self.height = height
@@ -116,16 +128,22 @@ class SceneRenderer:
         for k, track, call in active:
             visible = int(counts[k + 1])
             cid = CLASS_IDS.get(track.kind)
-            if cid is None:
+            T_co = T_cw @ track.T_wo[i]
+            far = self.label_range is not None and (
+                float(np.hypot(T_co[0, 3], T_co[2, 3])) > self.label_range
+            )
+            if cid is None or far:  # KITTI-MOTS: an unlabelled object is an ignore region
                 class_map[k + 1], inst_map[k + 1] = MOTS_IGNORE // 1000, 0
             else:
                 class_map[k + 1], inst_map[k + 1] = cid, track.track_id
             if visible == 0:
                 continue
             alone = self.renderer.count_alone(T_cw, call)
-            T_co = T_cw @ track.T_wo[i]
             label = label_object(T_co, track.dims, self.K, self.width, self.height, visible, alone)
             if label is None:
+                continue
+            if far:
+                rows.append(_dontcare(label.bbox))
                 continue
             rows.append(
                 {
@@ -147,6 +165,21 @@ class SceneRenderer:
     def release(self) -> None:
         """Free the renderer."""
         self.renderer.release()
+
+
+def _dontcare(bbox: Array) -> dict[str, object]:
+    """A KITTI DontCare row over ``bbox``: no track, no 3D box."""
+    return {
+        "track_id": -1,
+        "type": "DontCare",
+        "truncated": -1.0,
+        "occluded": -1,
+        "alpha": -10.0,
+        "bbox": bbox,
+        "dims": np.full(3, -1.0),
+        "location": np.full(3, -1000.0),
+        "ry": -10.0,
+    }
 
 
 def _labels(frame: int, rows: list[dict[str, object]]) -> TrackingLabels:
@@ -182,6 +215,11 @@ class Prepared:
     height: int
     kitti_root: Path | None = None
     kitti_seq: str | None = None
+
+    @property
+    def label_range(self) -> float | None:
+        """:data:`LABEL_RANGE_M` for a scenario; a replay keeps KITTI's own labels."""
+        return None if self.kitti_root is not None else LABEL_RANGE_M
 
 
 def prepare(
@@ -228,7 +266,7 @@ def render_sequence(prepared: Prepared, out: str | os.PathLike[str]) -> list[flo
         if (root / sub).is_dir():
             shutil.rmtree(root / sub)  # frames of an earlier, longer run would linger
     writer = SequenceWriter(root)
-    sr = SceneRenderer(scene, prepared.K, prepared.width, prepared.height)
+    sr = SceneRenderer(scene, prepared.K, prepared.width, prepared.height, prepared.label_range)
     seconds: list[float] = []
     try:
         all_labels = []

@@ -253,5 +253,36 @@ TEST(SortTracker, ResetAndDetectionTrackIds) {
   EXPECT_EQ(step(t, rows({b}))[0].track_id, 1);
 }
 
+TEST(SortTracker, LowScoreDetectionsExtendTracksButNeverStartOne) {
+  SortConfig cfg;
+  cfg.high_score = 0.9;
+  SortTracker t(cfg);
+  const Eigen::Vector4d a(100, 100, 150, 140), b(300, 100, 350, 140), c(600, 100, 650, 140);
+  const Eigen::VectorXi car = Eigen::VectorXi::Constant(2, 1);
+  t.update(rows({a, b}), Eigen::Vector2d(0.95, 0.95), car);
+  t.update(rows({a, b}), Eigen::Vector2d(0.95, 0.95), car);
+  // a is detected at a low score: only the second stage may take it, and it does; c, low and
+  // overlapping nothing, starts no track.
+  auto tr = t.update(rows({b, a, c}), Eigen::Vector3d(0.95, 0.5, 0.5),
+                     Eigen::VectorXi::Constant(3, 1));
+  ASSERT_EQ(tr.size(), 2u);
+  EXPECT_EQ(tr[0].track_id, 1);
+  EXPECT_EQ(tr[0].detection_index, 1);
+  EXPECT_EQ(tr[0].time_since_update, 0);
+  EXPECT_DOUBLE_EQ(tr[0].score, 0.5);
+  EXPECT_EQ(tr[1].detection_index, 0);
+  // The first stage has precedence: a high detection over a takes it, the low one is left.
+  tr = t.update(rows({a, a}), Eigen::Vector2d(0.6, 0.95), car);
+  EXPECT_EQ(tr[0].detection_index, 1);
+  // Without high_score (sort.py) the low detection starts a track as any other.
+  SortTracker plain;
+  plain.update(rows({a}), Eigen::VectorXd::Constant(1, 0.95), Eigen::VectorXi::Constant(1, 1));
+  tr = plain.update(rows({a, c}), Eigen::Vector2d(0.95, 0.5), car);
+  EXPECT_EQ(tr.size(), 2u);
+  SortConfig bad;
+  bad.high_score = 1.5;
+  EXPECT_THROW(SortTracker{bad}, std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace motslam

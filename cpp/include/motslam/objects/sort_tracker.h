@@ -14,7 +14,11 @@
 //      with IoU < iou_threshold are rejected (IoU == iou_threshold is kept, as in sort.py).
 //   3. A matched track fuses its detection: hits += 1, hit_streak += 1, time_since_update = 0,
 //      score = the detection's score.
-//   4. Each unmatched detection, in increasing detection index, starts a track with the next
+//   3b. With SortConfig::high_score > 0, steps 2 and 3 see the detections scoring at least
+//      high_score only; then the same assignment and gate pair the other detections with
+//      the tracks left unmatched, and those matched are updated as in step 3.
+//   4. Each unmatched detection (of the first stage), in increasing detection index, starts a
+//      track with the next
 //      id (1, 2, 3, ... in birth order, never reused until reset()): hits = hit_streak = age =
 //      time_since_update = 0 (the creating detection is not counted as a hit, as in sort.py).
 //   5. Confirmation: a track is confirmed in this frame when
@@ -61,9 +65,13 @@ struct SortConfig {
   bool class_aware = true;
   /// A confirmed track stays confirmed until it is erased.
   bool persistent_confirmation = true;
+  /// Detections scoring under this never start a track: they are matched in a second stage,
+  /// to the tracks the first stage left unmatched (ByteTrack's low-score association), with
+  /// the same IoU gate. 0: every detection is of the first stage (sort.py).
+  double high_score = 0.0;
 
   /// Throws std::invalid_argument naming the field unless 0 <= iou_threshold <= 1,
-  /// max_age >= 0 and min_hits >= 0.
+  /// max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.
   void validate() const;
 };
 
@@ -124,6 +132,10 @@ class SortTracker {
     void save(ArchiveWriter& w) const;
     static Entry load(ArchiveReader& r);
   };
+
+  // Steps 2 and 3 for `detections` (indices into boxes) and the tracks still unmatched.
+  void associate(const Boxes& boxes, const Eigen::VectorXd& scores, const Eigen::VectorXi& labels,
+                 const std::vector<int>& detections, std::vector<char>& det_matched);
 
   SortConfig config_;
   std::vector<Entry> entries_;  // increasing track id

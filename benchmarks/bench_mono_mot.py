@@ -1,0 +1,140 @@
+"""The monocular path's Car tracking (issue 18, part 4): synthetic scenarios x seeds with the
+oracle front-end (the fitted RRC/FCOS3D-like noise), pooled, with where the misses come from.
+
+Usage:
+    .venv/bin/python benchmarks/bench_mono_mot.py [--scenarios urban parked highway]
+        [--seeds 0 1 2 3 4] [--frames 100] [--workdir /tmp/motslam_mono_mot]
+        [--set FIELD=VALUE ...]
+
+Each scenario x seed is rendered once into ``--workdir`` (sequence seed = oracle seed) and run
+frame by frame in ``motslam`` mode with the default :class:`motslam.Config` and any ``--set``
+fields (``--set min_detection_score=0.8``). Printed, pooled over every run: the paper's CLEAR MOT
+(motmetrics after TrackEval's KITTI preprocessing; 2D IoU 0.5, 3D IoU 0.25), the KITTI rules as
+AB3DMOT's evaluator counts them (:mod:`motslam.eval.kitti_mot`), and
+:func:`motslam.eval.miss_breakdown.miss_breakdown` of the 2D misses. The reported rows are the
+confirmed tracks, as ``motslam run`` writes them; the engine runs with
+``report_tentative_objects`` on only so that the breakdown sees the tentative tracks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from motslam.data import Sequence, TrackingLabels
+from motslam.eval.kitti_mot import KittiMot
+from motslam.eval.miss_breakdown import FrameTrace, MissBreakdown, miss_breakdown
+from motslam.eval.tracking import clear_mot_sequences
+from motslam.frontends import OracleFrontend
+from motslam.labels import CLASS_IDS
+from motslam.sim import generate
+from motslam.system import Config, System
+from motslam.tracks import TrackLog
+
+
+def parse_set(items: list[str]) -> dict[str, str]:
+    """``FIELD=VALUE`` pairs."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--set: expected FIELD=VALUE, got {item!r}")
+        out[key] = value
+    return out
+
+
+def make_config(overrides: dict[str, str]) -> Config:
+    """The default Config with ``overrides`` (each parsed as the field's current type)."""
+    config = Config()
+    for key, text in overrides.items():
+        if not hasattr(config, key):
+            raise SystemExit(f"--set: Config has no field {key!r}")
+        current = getattr(config, key)
+        value: object
+        if isinstance(current, bool):
+            value = text.lower() in ("1", "true", "yes", "on")
+        elif isinstance(current, (int, float)):
+            value = type(current)(float(text))
+        else:
+            value = text
+        setattr(config, key, value)
+    config.report_tentative_objects = True
+    return config
+
+
+def run_one(seq_dir: Path, seed: int, overrides: dict[str, str]) -> tuple[TrackingLabels, dict]:
+    """Step the system over one sequence; its confirmed rows and the per-frame traces."""
+    seq = Sequence(seq_dir)
+    frontend = OracleFrontend(seq, seed=seed)
+    config = make_config(overrides)
+    config.camera = seq.camera
+    system = System(config)
+    log = TrackLog()
+    traces: dict[int, FrameTrace] = {}
+    for i in range(len(frontend)):
+        frame = frontend[i]
+        result = system.step(frame)
+        confirmed = [o for o in result.objects if o.confirmed]
+        log.add(i, confirmed, result.T_wc)
+        d = frame.detections
+        traces[i] = FrameTrace(
+            boxes=np.asarray(d.boxes, np.float64).reshape(-1, 4),
+            scores=np.asarray(d.scores, np.float64),
+            labels=np.asarray(d.labels, np.int64),
+            object_detection=[int(o.detection_index) for o in result.objects],
+            object_confirmed=[bool(o.confirmed) for o in result.objects],
+            reported=np.asarray([o.box for o in confirmed], np.float64).reshape(-1, 4),
+        )
+    return log.labels(), {"traces": traces, "min_score": config.min_detection_score}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scenarios", nargs="+", default=["urban", "parked", "highway"])
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    p.add_argument("--frames", type=int, default=100)
+    p.add_argument("--workdir", type=Path, default=Path("/tmp/motslam_mono_mot"))
+    p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE")
+    args = p.parse_args()
+    overrides = parse_set(args.set)
+    pairs: dict[str, tuple[TrackingLabels, TrackingLabels]] = {}
+    breakdown = MissBreakdown()
+    start = time.perf_counter()
+    for scenario in args.scenarios:
+        for seed in args.seeds:
+            name = f"{scenario}-{seed}"
+            seq_dir = args.workdir / f"{name}-{args.frames}"
+            if not (seq_dir / "label_02.txt").is_file():
+                generate(scenario, seq_dir, frames=args.frames, seed=seed)
+            hyp, info = run_one(seq_dir, seed, overrides)
+            gt = Sequence(seq_dir).labels
+            assert gt is not None
+            pairs[name] = (gt, hyp)
+            breakdown.add(
+                miss_breakdown(gt, info["traces"], CLASS_IDS["Car"], min_score=info["min_score"])
+            )
+            print(f"{name}: {len(hyp)} rows ({time.perf_counter() - start:.0f} s)", flush=True)
+    print(f"\n{len(pairs)} runs, {args.frames} frames each, --set {' '.join(args.set) or '(none)'}")
+    print("\n| metric (Car, pooled) | MOTA 2D | MOTA 3D | FP 2D | FN 2D | FP 3D | FN 3D | IDS 2D |")
+    print("|---|---|---|---|---|---|---|---|")
+    c2 = clear_mot_sequences(pairs, "2d")["overall"]
+    c3 = clear_mot_sequences(pairs, "3d")["overall"]
+    print(
+        f"| CLEAR MOT (the paper's) | {c2['mota']:.4f} | {c3['mota']:.4f} | {c2['fp']} | "
+        f"{c2['fn']} | {c3['fp']} | {c3['fn']} | {c2['id_switches']} |"
+    )
+    k2 = KittiMot(pairs, "2d").evaluate()["overall"]
+    k3 = KittiMot(pairs, "3d").evaluate()["overall"]
+    print(
+        f"| KITTI rules (AB3DMOT's evaluator) | {k2['mota']:.4f} | {k3['mota']:.4f} | "
+        f"{k2['fp']} | {k2['fn']} | {k3['fp']} | {k3['fn']} | {k2['id_switches']} |"
+    )
+    print("\n2D misses by cause (miss_breakdown, IoU 0.5):\n")
+    print(breakdown.table())
+
+
+if __name__ == "__main__":
+    main()
