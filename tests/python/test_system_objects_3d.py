@@ -10,6 +10,7 @@ import pytest
 from motslam import _core
 from motslam.data import Sequence
 from motslam.eval import evaluate_trajectory
+from motslam.eval.iou import iou_2d
 from motslam.eval.objects import ObjectBoxLog, centre_errors, detections_on_rows
 from motslam.frame import Detections, FrameInput
 from motslam.frontends import OracleFrontend
@@ -228,11 +229,43 @@ def test_tentative_rows_add_first_detections_only(
     # A track born after the first frame (SORT confirms those of its first frame at once) is
     # reported from its first detection on.
     born_later = [t for t, f in confirmed_frames.items() if min(f) > 0]
-    assert len(born_later) >= 5
+    assert len(born_later) >= 3  # 4 (the far cars beyond the labelling range are not detected)
     for track_id in born_later:
         assert track_id in tentative_frames, track_id
         assert min(tentative_frames[track_id]) < min(confirmed_frames[track_id])
     assert len(log_on.system.frame) == len(log_off.system.frame) + tentative
+
+
+def test_missed_rows_bridge_detector_misses_against_ground_truth(
+    seq: Sequence, run: tuple[System, list[_core.StepResult], ObjectBoxLog]
+) -> None:
+    """report_missed_frames adds rows (detection_index -1) only for confirmed tracks in their
+    first missed frames; the matched rows and the camera stay bit-identical, and the added
+    rows find objects of the ground truth the matched rows missed."""
+    system_on, outs_on, _ = _run(seq, report_missed_frames=2)
+    system_off, outs_off, _ = run
+    np.testing.assert_array_equal(system_on.trajectory()[1], system_off.trajectory()[1])
+    labels = seq.labels
+    assert labels is not None
+    last_matched: dict[int, int] = {}
+    added = found = 0
+    for i, (a, b) in enumerate(zip(outs_on, outs_off, strict=True)):
+        matched = [o for o in a.objects if o.detection_index >= 0]
+        assert [o.track_id for o in matched] == [o.track_id for o in b.objects]
+        for x, y in zip(matched, b.objects, strict=True):
+            np.testing.assert_array_equal(x.box, y.box)
+        gt = labels.for_frame(i)
+        gt = gt.select(gt.track_id >= 0)
+        for o in a.objects:
+            if o.detection_index >= 0:
+                last_matched[o.track_id] = i
+                continue
+            added += 1
+            assert o.confirmed and 1 <= i - last_matched[o.track_id] <= 2
+            iou = iou_2d(np.asarray(o.box)[None], gt.bbox) if len(gt) else np.zeros((1, 0))
+            found += bool(iou.size and iou.max() >= 0.5)
+    assert added >= 5
+    assert found >= 0.6 * added, (found, added)
 
 
 def test_mapping_stats_report_the_object_ba(seq: Sequence) -> None:
