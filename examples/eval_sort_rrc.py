@@ -12,6 +12,10 @@ ignore rules, IoU 0.5, class Car; Pedestrian with ``--class Pedestrian``).
 
 The sweep over max_age (the paper's delta), min_hits and persistent confirmation chooses the
 defaults of ``SortConfig``: selected on sequences 0000-0005 by MOTA, then checked on 0006-0010.
+``--low-score S`` adds ByteTrack's second stage as the engine's ``Config.sort_low_score`` does
+(detections from S up to ``--min-score`` only extend tracks); ``--report-missed N`` also reports
+a confirmed track, matched at least twice, in its first N missed frames, as
+``Config.report_missed_frames`` does.
 """
 
 from __future__ import annotations
@@ -66,13 +70,22 @@ def rrc_stream(seq: str, frames: int, min_score: float) -> list[tuple[Any, Any, 
     return [(b_all[f_all == f], s_all[f_all == f], l_all[f_all == f]) for f in range(frames)]
 
 
-def track(stream: Iterable[tuple[Any, Any, Any]], config: _core.SortConfig) -> md.TrackingLabels:
+def reported(t: _core.Track, report_missed: int) -> bool:
+    """The engine's reporting rule: matched and confirmed, or in its first missed frames."""
+    if not t.confirmed:
+        return False
+    return t.time_since_update == 0 or (t.hits >= 2 and t.time_since_update <= report_missed)
+
+
+def track(
+    stream: Iterable[tuple[Any, Any, Any]], config: _core.SortConfig, report_missed: int = 0
+) -> md.TrackingLabels:
     """Run SORT over a stream; the reported tracks as KITTI tracking rows."""
     tracker = _core.SortTracker(config)
     rows: dict[str, list[Any]] = {"frame": [], "id": [], "type": [], "box": [], "score": []}
     for f, (boxes, scores, labels) in enumerate(stream):
         for t in tracker.update(boxes, scores, labels):
-            if not (t.confirmed and t.time_since_update == 0):
+            if not reported(t, report_missed):
                 continue
             rows["frame"].append(f)
             rows["id"].append(t.track_id)
@@ -103,9 +116,10 @@ def evaluate(
     gts: dict[str, md.TrackingLabels],
     streams: dict[str, list[tuple[Any, Any, Any]]],
     class_name: str,
+    report_missed: int = 0,
 ) -> dict[str, Any]:
     """clear_mot_sequences of SORT with `config` over `seqs`."""
-    pairs = {s: (gts[s], track(streams[s], config)) for s in seqs}
+    pairs = {s: (gts[s], track(streams[s], config, report_missed)) for s in seqs}
     return clear_mot_sequences(pairs, mode="2d", iou_threshold=0.5, class_name=class_name)
 
 
@@ -142,6 +156,8 @@ def main() -> None:
     ap.add_argument("--min-score", type=float, default=0.9)
     ap.add_argument("--class", dest="class_name", default="Car")
     ap.add_argument("--per-sequence", action="store_true", help="per-sequence table per delta")
+    ap.add_argument("--low-score", type=float, default=None, help="ByteTrack's low stage from")
+    ap.add_argument("--report-missed", type=int, default=0, help="missed frames still reported")
     args = ap.parse_args()
     if not (TRACKING / "rrc_2d_dets").is_dir():
         raise SystemExit(f"no KITTI tracking detections at {TRACKING}")
@@ -149,11 +165,15 @@ def main() -> None:
     lengths = sequence_lengths()
     seqs = SELECT + CHECK
     gts = {s: md.read_tracking_labels(TRACKING / "label_02" / f"{s}.txt") for s in seqs}
-    streams = {s: rrc_stream(s, lengths[s], args.min_score) for s in seqs}
+    low = args.min_score if args.low_score is None else min(args.low_score, args.min_score)
+    streams = {s: rrc_stream(s, lengths[s], low) for s in seqs}
     persist = {"both": [False, True], "yes": [True], "no": [False]}[args.persistent]
 
     results = []
-    print(f"## Sweep ({args.class_name}, RRC score >= {args.min_score}, IoU 0.5)\n")
+    print(
+        f"## Sweep ({args.class_name}, RRC score >= {args.min_score}, low stage from {low}, "
+        f"missed frames reported {args.report_missed}, IoU 0.5)\n"
+    )
     print(
         "| max_age | min_hits | persistent | MOTA 0000-0005 | IDSW | MOTA 0006-0010 | IDSW "
         "| MOTA all | MOTP all | IDSW all | IDF1 all |\n" + "|---" * 11 + "|"
@@ -166,8 +186,9 @@ def main() -> None:
             max_age=max_age,
             min_hits=min_hits,
             persistent_confirmation=persistent,
+            high_score=args.min_score if low < args.min_score else 0.0,
         )
-        res = evaluate(seqs, cfg, gts, streams, args.class_name)
+        res = evaluate(seqs, cfg, gts, streams, args.class_name, args.report_missed)
         sel = subset(res, SELECT)
         chk = subset(res, CHECK)
         o = res["overall"]
