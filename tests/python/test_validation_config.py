@@ -32,7 +32,8 @@ def test_every_numeric_setting_is_in_the_field_table() -> None:
     config = _core.Config()
     attributes = {f["attribute"] for f in NUMERIC}
     bound = _numeric_settings(config) | {f"sort.{n}" for n in _numeric_settings(config.sort)}
-    assert bound == attributes
+    # SortConfig.high_score is the standalone tracker's; System derives it (sort_low_score).
+    assert bound - {"sort.high_score"} == attributes
     keys = [f["key"] for f in FIELDS]
     assert len(keys) == len(set(keys))
 
