@@ -78,10 +78,13 @@ def reported(t: _core.Track, report_missed: int) -> bool:
 
 
 def track(
-    stream: Iterable[tuple[Any, Any, Any]], config: _core.SortConfig, report_missed: int = 0
+    stream: Iterable[tuple[Any, Any, Any]],
+    config: _core.SortConfig,
+    report_missed: int = 0,
+    high_score: float = 0.0,
 ) -> md.TrackingLabels:
     """Run SORT over a stream; the reported tracks as KITTI tracking rows."""
-    tracker = _core.SortTracker(config)
+    tracker = _core.SortTracker(config, high_score)
     rows: dict[str, list[Any]] = {"frame": [], "id": [], "type": [], "box": [], "score": []}
     for f, (boxes, scores, labels) in enumerate(stream):
         for t in tracker.update(boxes, scores, labels):
@@ -117,9 +120,10 @@ def evaluate(
     streams: dict[str, list[tuple[Any, Any, Any]]],
     class_name: str,
     report_missed: int = 0,
+    high_score: float = 0.0,
 ) -> dict[str, Any]:
     """clear_mot_sequences of SORT with `config` over `seqs`."""
-    pairs = {s: (gts[s], track(streams[s], config, report_missed)) for s in seqs}
+    pairs = {s: (gts[s], track(streams[s], config, report_missed, high_score)) for s in seqs}
     return clear_mot_sequences(pairs, mode="2d", iou_threshold=0.5, class_name=class_name)
 
 
@@ -186,9 +190,9 @@ def main() -> None:
             max_age=max_age,
             min_hits=min_hits,
             persistent_confirmation=persistent,
-            high_score=args.min_score if low < args.min_score else 0.0,
         )
-        res = evaluate(seqs, cfg, gts, streams, args.class_name, args.report_missed)
+        high = args.min_score if low < args.min_score else 0.0
+        res = evaluate(seqs, cfg, gts, streams, args.class_name, args.report_missed, high)
         sel = subset(res, SELECT)
         chk = subset(res, CHECK)
         o = res["overall"]

@@ -106,10 +106,8 @@ StandingObjectFusionOptions standing_object_fusion_options(const Config& c) {
   return o;
 }
 
-SortConfig sort_options(const Config& c) {
-  SortConfig o = c.sort;
-  o.high_score = c.sort_low_score < c.min_detection_score ? c.min_detection_score : 0.0;
-  return o;
+double sort_high_score(const Config& c) {
+  return c.sort_low_score < c.min_detection_score ? c.min_detection_score : 0.0;
 }
 
 World3dOptions world3d_options(const Config& c) {

@@ -55,7 +55,7 @@ System::System(const Config& config)
       tracker_(std::make_unique<Tracker>(config, *map_)),
       object_tracker_(std::make_unique<ObjectTracker>(config, *object_map_)),
       mapper_(std::make_unique<LocalMapper>(config, *map_, object_map_.get())),
-      sort_(sort_options(config)),
+      sort_(config.sort, sort_high_score(config)),
       world3d_(world3d_options(config)),
       static_objects_(static_object_options(config)) {}
 

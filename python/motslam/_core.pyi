@@ -448,10 +448,9 @@ class SortConfig:
         min_hits: typing.SupportsInt | typing.SupportsIndex = 1,
         class_aware: bool = True,
         persistent_confirmation: bool = True,
-        high_score: typing.SupportsFloat | typing.SupportsIndex = 0.0,
     ) -> None:
         """
-        Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.
+        Raises ValueError naming the field unless 0 <= iou_threshold <= 1, max_age >= 0 and min_hits >= 0.
         """
     def __repr__(self) -> str: ...
     @property
@@ -461,13 +460,6 @@ class SortConfig:
         """
     @class_aware.setter
     def class_aware(self, arg0: bool) -> None: ...
-    @property
-    def high_score(self) -> float:
-        """
-        Detections scoring under this only extend tracks the first stage left unmatched (ByteTrack) and never start one; 0: off.
-        """
-    @high_score.setter
-    def high_score(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def iou_threshold(self) -> float:
         """
@@ -557,7 +549,14 @@ class SortTracker:
     unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
     cpp/include/motslam/objects/sort_tracker.h for the exact rules.
     """
-    def __init__(self, config: SortConfig = ...) -> None: ...
+    def __init__(
+        self,
+        config: SortConfig = ...,
+        high_score: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    ) -> None:
+        """
+        high_score: detections scoring under it only extend tracks the first stage left unmatched (ByteTrack's second stage) and never start one; 0: off (sort.py).
+        """
     def reset(self) -> None:
         """
         No tracks, frame_count 0, ids restart at 1.
@@ -574,6 +573,8 @@ class SortTracker:
     def config(self) -> SortConfig: ...
     @property
     def frame_count(self) -> int: ...
+    @property
+    def high_score(self) -> float: ...
 
 class Box3dKalmanFilter:
     """

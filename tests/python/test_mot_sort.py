@@ -185,7 +185,8 @@ def _compare(
     config: dict[str, Any],
 ) -> dict[str, int]:
     """Run both trackers over a stream; assert they agree frame by frame. Returns counts."""
-    cpp = _core.SortTracker(_core.SortConfig(**config))
+    settings = {k: v for k, v in config.items() if k != "high_score"}
+    cpp = _core.SortTracker(_core.SortConfig(**settings), float(config.get("high_score", 0.0)))
     ref = RefSort(
         max_age=int(config["max_age"]),
         min_hits=int(config["min_hits"]),
@@ -351,7 +352,7 @@ def test_low_score_stage_matches_reference_on_rrc_detections(seq: str) -> None:
     stream = _rrc_stream(seq, min_score=0.5)
     config = dict(CONFIGS[1], high_score=0.9)
     _compare(stream, config)
-    tracker = _core.SortTracker(_core.SortConfig(**config))
+    tracker = _core.SortTracker(_core.SortConfig(**CONFIGS[1]), 0.9)
     extended = born_low = 0
     for boxes, scores, labels in stream:
         ids_before = {t.track_id for t in tracker.tracks()}

@@ -10,8 +10,8 @@ import pytest
 
 from motslam.data import Sequence, decode_instances, read_depth_png
 from motslam.labels import CLASS_IDS, MOTS_IGNORE
-from motslam.sim.pipeline import LABEL_RANGE_M
 from motslam.sim import SCENARIOS, generate, write_preview
+from motslam.sim.pipeline import LABEL_RANGE_M
 
 W, H = 320, 96
 SYNTHETIC = [s for s in SCENARIOS if s != "replay"]

@@ -32,8 +32,7 @@ def test_every_numeric_setting_is_in_the_field_table() -> None:
     config = _core.Config()
     attributes = {f["attribute"] for f in NUMERIC}
     bound = _numeric_settings(config) | {f"sort.{n}" for n in _numeric_settings(config.sort)}
-    # SortConfig.high_score is the standalone tracker's; System derives it (sort_low_score).
-    assert bound - {"sort.high_score"} == attributes
+    assert bound == attributes
     keys = [f["key"] for f in FIELDS]
     assert len(keys) == len(set(keys))
 
@@ -161,11 +160,13 @@ BAD: list[tuple[str, float]] = [
     ("world3d_giou_threshold", -1.5),
     ("world3d_iou_threshold", 1.5),
     ("world3d_low_score", -0.1),
+    ("sort_low_score", 1.5),
     ("world3d_max_distance", 0.0),
     ("world3d_max_age", -1),
     ("world3d_min_hits", -1),
     ("mask_margin_px", -1),
     ("missed_track_frames", -1),
+    ("report_missed_frames", -1),
     ("object_depth_edge_ratio", 0.0),
     ("object_depth_edge_radius_px", -1),
     ("object_box_margin", -0.1),

@@ -252,28 +252,21 @@ ValueError for NaN or -inf entries or a non-2D cost.)doc");
   py::class_<SortConfig> sort_config(m, "SortConfig",
                                      "Settings of SortTracker (see sort_tracker.h).");
   sort_config.def(py::init([](double iou_threshold, int max_age, int min_hits,
-                              bool class_aware, bool persistent_confirmation,
-                              double high_score) {
+                              bool class_aware, bool persistent_confirmation) {
                     SortConfig c;
                     c.iou_threshold = iou_threshold;
                     c.max_age = max_age;
                     c.min_hits = min_hits;
                     c.class_aware = class_aware;
                     c.persistent_confirmation = persistent_confirmation;
-                    c.high_score = high_score;
                     c.validate();
                     return c;
                   }),
                   py::arg("iou_threshold") = d.iou_threshold, py::arg("max_age") = d.max_age,
                   py::arg("min_hits") = d.min_hits, py::arg("class_aware") = d.class_aware,
                   py::arg("persistent_confirmation") = d.persistent_confirmation,
-                  py::arg("high_score") = d.high_score,
                   "Raises ValueError naming the field unless 0 <= iou_threshold <= 1, "
-                  "max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.");
-  // Not a Config field: System sets it from min_detection_score and sort_low_score.
-  sort_config.def_readwrite("high_score", &SortConfig::high_score,
-                            "Detections scoring under this only extend tracks the first stage "
-                            "left unmatched (ByteTrack) and never start one; 0: off.");
+                  "max_age >= 0 and min_hits >= 0.");
   // The attributes and their docs come from Config's field table (config.h).
   visit_config_fields([&](const auto& f) {
     using F = std::decay_t<decltype(f)>;
@@ -286,8 +279,7 @@ ValueError for NaN or -inf entries or a non-2D cost.)doc");
         return "SortConfig(iou_threshold=" + std::to_string(c.iou_threshold) +
                ", max_age=" + std::to_string(c.max_age) + ", min_hits=" +
                std::to_string(c.min_hits) + ", class_aware=" + (c.class_aware ? "True" : "False") +
-               ", persistent_confirmation=" + (c.persistent_confirmation ? "True" : "False") +
-               ", high_score=" + std::to_string(c.high_score) + ")";
+               ", persistent_confirmation=" + (c.persistent_confirmation ? "True" : "False") + ")";
       });
 
   py::class_<Track>(m, "Track", "One live track of SortTracker (read-only).")
@@ -317,7 +309,10 @@ SORT multi-object tracker of 2D boxes: a Kalman filter per track on [u, v, s, r,
 Hungarian assignment on 1 - IoU with an IoU gate, tracks erased after more than max_age frames
 unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
 cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
-      .def(py::init<const SortConfig&>(), py::arg("config") = SortConfig())
+      .def(py::init<const SortConfig&, double>(), py::arg("config") = SortConfig(),
+           py::arg("high_score") = 0.0,
+           "high_score: detections scoring under it only extend tracks the first stage left "
+           "unmatched (ByteTrack's second stage) and never start one; 0: off (sort.py).")
       .def("update", &py_update, py::arg("boxes"), py::arg("scores"), py::arg("labels"),
            "Tracks one frame: boxes (N, 4) x1 y1 x2 y2 (x2 > x1, y2 > y1, finite), scores "
            "(N,), labels (N,) integer class ids. Returns all live tracks in id order. Raises "
@@ -325,6 +320,7 @@ cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
       .def("tracks", &SortTracker::tracks, "The live tracks after the last update.")
       .def("reset", &SortTracker::reset, "No tracks, frame_count 0, ids restart at 1.")
       .def_property_readonly("config", &SortTracker::config)
+      .def_property_readonly("high_score", &SortTracker::high_score)
       .def_property_readonly("frame_count", &SortTracker::frame_count);
 
   m.def(

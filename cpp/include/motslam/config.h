@@ -112,7 +112,7 @@ struct Config {
   // --- objects (kMotslam only; kRgbd, the paper's baseline, and kMono ignore detections) ---
   double min_detection_score = 0.9;
   Association association = Association::kSort2d;
-  SortConfig sort;  // its high_score is set from min_detection_score and sort_low_score
+  SortConfig sort;
   double sort_low_score = 0.9;
   /// world3d association (world3d_tracker.h); its high score is min_detection_score.
   double world3d_giou_threshold = -0.2;
@@ -197,9 +197,9 @@ struct Config {
 StaticObjectOptions static_object_options(const Config& config);
 StandingObjectFusionOptions standing_object_fusion_options(const Config& config);
 World3dOptions world3d_options(const Config& config);
-/// Config::sort with its high_score: min_detection_score when sort_low_score is under it (the
+/// SortTracker's high score: min_detection_score when sort_low_score is under it (the
 /// low-score stage on), else 0.
-SortConfig sort_options(const Config& config);
+double sort_high_score(const Config& config);
 /// The pose-only optimisation of an object on its foreground points.
 PoseOptimizerOptions object_pose_options(const Config& config);
 

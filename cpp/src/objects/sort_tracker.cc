@@ -21,10 +21,6 @@ void SortConfig::validate() const {
   if (min_hits < 0) {
     throw std::invalid_argument("min_hits: expected >= 0, got " + std::to_string(min_hits));
   }
-  if (!(high_score >= 0.0 && high_score <= 1.0)) {
-    throw std::invalid_argument("high_score: expected a value in [0, 1], got " +
-                                std::to_string(high_score));
-  }
 }
 
 double box_iou(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
@@ -53,7 +49,14 @@ std::vector<int> detection_track_ids(const std::vector<Track>& tracks, int num_d
   return ids;
 }
 
-SortTracker::SortTracker(const SortConfig& config) : config_(config) { config_.validate(); }
+SortTracker::SortTracker(const SortConfig& config, double high_score)
+    : config_(config), high_score_(high_score) {
+  config_.validate();
+  if (!(high_score >= 0.0 && high_score <= 1.0)) {
+    throw std::invalid_argument("high_score: expected a value in [0, 1], got " +
+                                std::to_string(high_score));
+  }
+}
 
 void SortTracker::reset() {
   entries_.clear();
@@ -103,7 +106,7 @@ std::vector<Track> SortTracker::update(const Boxes& boxes, const Eigen::VectorXd
   // 2. Assignment on 1 - IoU, then the IoU gate; 3b. the low-score stage.
   std::vector<char> det_matched(n, 0);
   std::vector<int> high, low;
-  for (int d = 0; d < n; ++d) (scores(d) >= config_.high_score ? high : low).push_back(d);
+  for (int d = 0; d < n; ++d) (scores(d) >= high_score_ ? high : low).push_back(d);
   associate(boxes, scores, labels, high, det_matched);
   if (!low.empty()) associate(boxes, scores, labels, low, det_matched);
 

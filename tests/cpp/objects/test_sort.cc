@@ -254,9 +254,7 @@ TEST(SortTracker, ResetAndDetectionTrackIds) {
 }
 
 TEST(SortTracker, LowScoreDetectionsExtendTracksButNeverStartOne) {
-  SortConfig cfg;
-  cfg.high_score = 0.9;
-  SortTracker t(cfg);
+  SortTracker t(SortConfig(), 0.9);
   const Eigen::Vector4d a(100, 100, 150, 140), b(300, 100, 350, 140), c(600, 100, 650, 140);
   const Eigen::VectorXi car = Eigen::VectorXi::Constant(2, 1);
   t.update(rows({a, b}), Eigen::Vector2d(0.95, 0.95), car);
@@ -279,9 +277,7 @@ TEST(SortTracker, LowScoreDetectionsExtendTracksButNeverStartOne) {
   plain.update(rows({a}), Eigen::VectorXd::Constant(1, 0.95), Eigen::VectorXi::Constant(1, 1));
   tr = plain.update(rows({a, c}), Eigen::Vector2d(0.95, 0.5), car);
   EXPECT_EQ(tr.size(), 2u);
-  SortConfig bad;
-  bad.high_score = 1.5;
-  EXPECT_THROW(SortTracker{bad}, std::invalid_argument);
+  EXPECT_THROW(SortTracker(SortConfig(), 1.5), std::invalid_argument);
 }
 
 }  // namespace

@@ -14,7 +14,7 @@
 //      with IoU < iou_threshold are rejected (IoU == iou_threshold is kept, as in sort.py).
 //   3. A matched track fuses its detection: hits += 1, hit_streak += 1, time_since_update = 0,
 //      score = the detection's score.
-//   3b. With SortConfig::high_score > 0, steps 2 and 3 see the detections scoring at least
+//   3b. With a high_score > 0 (the constructor's), steps 2 and 3 see the detections scoring at least
 //      high_score only; then the same assignment and gate pair the other detections with
 //      the tracks left unmatched, and those matched are updated as in step 3.
 //   4. Each unmatched detection (of the first stage), in increasing detection index, starts a
@@ -65,13 +65,9 @@ struct SortConfig {
   bool class_aware = true;
   /// A confirmed track stays confirmed until it is erased.
   bool persistent_confirmation = true;
-  /// Detections scoring under this never start a track: they are matched in a second stage,
-  /// to the tracks the first stage left unmatched (ByteTrack's low-score association), with
-  /// the same IoU gate. 0: every detection is of the first stage (sort.py).
-  double high_score = 0.0;
 
   /// Throws std::invalid_argument naming the field unless 0 <= iou_threshold <= 1,
-  /// max_age >= 0, min_hits >= 0 and 0 <= high_score <= 1.
+  /// max_age >= 0 and min_hits >= 0.
   void validate() const;
 };
 
@@ -100,8 +96,11 @@ class SortTracker {
  public:
   using Boxes = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
 
-  /// Throws std::invalid_argument (SortConfig::validate) for a bad config.
-  explicit SortTracker(const SortConfig& config = SortConfig());
+  /// Detections scoring under `high_score` never start a track: they are matched in a second
+  /// stage, to the tracks the first stage left unmatched (ByteTrack's low-score association),
+  /// with the same IoU gate; 0: every detection is of the first stage (sort.py). Throws
+  /// std::invalid_argument (SortConfig::validate, or high_score outside [0, 1]).
+  explicit SortTracker(const SortConfig& config = SortConfig(), double high_score = 0.0);
 
   /// Tracks one frame of detections: boxes (N, 4) x1 y1 x2 y2 with x2 > x1 and y2 > y1, all
   /// finite; scores (N,), finite; labels (N,) class ids. Returns all live tracks in increasing
@@ -116,6 +115,7 @@ class SortTracker {
   void reset();
 
   const SortConfig& config() const { return config_; }
+  double high_score() const { return high_score_; }
   /// Updates since construction or reset().
   long frame_count() const { return frame_count_; }
 
@@ -138,6 +138,7 @@ class SortTracker {
                  const std::vector<int>& detections, std::vector<char>& det_matched);
 
   SortConfig config_;
+  double high_score_ = 0.0;
   std::vector<Entry> entries_;  // increasing track id
   long frame_count_ = 0;
   int next_id_ = 1;
