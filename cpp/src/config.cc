@@ -116,6 +116,10 @@ StandingObjectFusionOptions standing_object_fusion_options(const Config& c) {
   return o;
 }
 
+double sort_high_score(const Config& c) {
+  return c.sort_low_score < c.min_detection_score ? c.min_detection_score : 0.0;
+}
+
 World3dOptions world3d_options(const Config& c) {
   World3dOptions o;
   o.giou_threshold = c.world3d_giou_threshold;

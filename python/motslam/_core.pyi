@@ -549,7 +549,14 @@ class SortTracker:
     unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
     cpp/include/motslam/objects/sort_tracker.h for the exact rules.
     """
-    def __init__(self, config: SortConfig = ...) -> None: ...
+    def __init__(
+        self,
+        config: SortConfig = ...,
+        high_score: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    ) -> None:
+        """
+        high_score: detections scoring under it only extend tracks the first stage left unmatched (ByteTrack's second stage) and never start one; 0: off (sort.py).
+        """
     def reset(self) -> None:
         """
         No tracks, frame_count 0, ids restart at 1.
@@ -566,6 +573,8 @@ class SortTracker:
     def config(self) -> SortConfig: ...
     @property
     def frame_count(self) -> int: ...
+    @property
+    def high_score(self) -> float: ...
 
 class Box3dKalmanFilter:
     """
@@ -1235,6 +1244,13 @@ class Config:
     @relocalization_ratio.setter
     def relocalization_ratio(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
+    def report_missed_frames(self) -> int:
+        """
+        A confirmed track matched at least twice and missed by the detector for at most this many frames is still reported, with its predicted box and its object state (AB3DMOT reports its tracks for max_age - 1 missed frames); 0: matched tracks only (the paper).
+        """
+    @report_missed_frames.setter
+    def report_missed_frames(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
     def report_tentative_objects(self) -> bool:
         """
         Also report tentative (not yet confirmed) tracks in out.objects, posed from their detection.
@@ -1255,6 +1271,13 @@ class Config:
         """
     @sort.setter
     def sort(self, arg0: SortConfig) -> None: ...
+    @property
+    def sort_low_score(self) -> float:
+        """
+        association sort2d: detections from this score up to min_detection_score may extend tracks the first stage left unmatched (ByteTrack's second stage) but never start one; >= min_detection_score: off (the paper).
+        """
+    @sort_low_score.setter
+    def sort_low_score(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
     @property
     def static_object_max_speed(self) -> float:
         """
@@ -1362,7 +1385,7 @@ class TrackedObject:
     @property
     def detection_index(self) -> int:
         """
-        Index of the matched detection in the step's input.
+        Index of the matched detection in the step's input; -1 for a track reported while missed (Config.report_missed_frames).
         """
     @property
     def dims(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1397,7 +1420,7 @@ class TrackedObject:
     @property
     def score(self) -> float:
         """
-        The matched detection's score.
+        The score of the track's last matched detection.
         """
     @property
     def track_id(self) -> int:
@@ -1447,7 +1470,7 @@ class StepResult:
     @property
     def objects(self) -> list[TrackedObject]:
         """
-        motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (increasing track_id); empty in other modes.
+        motslam mode: list of TrackedObject, the confirmed tracks matched in this frame (the tentative ones too with Config.report_tentative_objects, the missed ones with Config.report_missed_frames; increasing track_id); empty in other modes.
         """
     @property
     def timings(self) -> dict[str, float]:

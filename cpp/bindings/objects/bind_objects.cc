@@ -309,7 +309,10 @@ SORT multi-object tracker of 2D boxes: a Kalman filter per track on [u, v, s, r,
 Hungarian assignment on 1 - IoU with an IoU gate, tracks erased after more than max_age frames
 unseen, confirmed after min_hits matches in a row. Follows abewley's sort.py; see
 cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
-      .def(py::init<const SortConfig&>(), py::arg("config") = SortConfig())
+      .def(py::init<const SortConfig&, double>(), py::arg("config") = SortConfig(),
+           py::arg("high_score") = 0.0,
+           "high_score: detections scoring under it only extend tracks the first stage left "
+           "unmatched (ByteTrack's second stage) and never start one; 0: off (sort.py).")
       .def("update", &py_update, py::arg("boxes"), py::arg("scores"), py::arg("labels"),
            "Tracks one frame: boxes (N, 4) x1 y1 x2 y2 (x2 > x1, y2 > y1, finite), scores "
            "(N,), labels (N,) integer class ids. Returns all live tracks in id order. Raises "
@@ -317,6 +320,7 @@ cpp/include/motslam/objects/sort_tracker.h for the exact rules.)doc")
       .def("tracks", &SortTracker::tracks, "The live tracks after the last update.")
       .def("reset", &SortTracker::reset, "No tracks, frame_count 0, ids restart at 1.")
       .def_property_readonly("config", &SortTracker::config)
+      .def_property_readonly("high_score", &SortTracker::high_score)
       .def_property_readonly("frame_count", &SortTracker::frame_count);
 
   m.def(

@@ -14,7 +14,11 @@
 //      with IoU < iou_threshold are rejected (IoU == iou_threshold is kept, as in sort.py).
 //   3. A matched track fuses its detection: hits += 1, hit_streak += 1, time_since_update = 0,
 //      score = the detection's score.
-//   4. Each unmatched detection, in increasing detection index, starts a track with the next
+//   3b. With a high_score > 0 (the constructor's), steps 2 and 3 see the detections scoring at least
+//      high_score only; then the same assignment and gate pair the other detections with
+//      the tracks left unmatched, and those matched are updated as in step 3.
+//   4. Each unmatched detection (of the first stage), in increasing detection index, starts a
+//      track with the next
 //      id (1, 2, 3, ... in birth order, never reused until reset()): hits = hit_streak = age =
 //      time_since_update = 0 (the creating detection is not counted as a hit, as in sort.py).
 //   5. Confirmation: a track is confirmed in this frame when
@@ -92,8 +96,11 @@ class SortTracker {
  public:
   using Boxes = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
 
-  /// Throws std::invalid_argument (SortConfig::validate) for a bad config.
-  explicit SortTracker(const SortConfig& config = SortConfig());
+  /// Detections scoring under `high_score` never start a track: they are matched in a second
+  /// stage, to the tracks the first stage left unmatched (ByteTrack's low-score association),
+  /// with the same IoU gate; 0: every detection is of the first stage (sort.py). Throws
+  /// std::invalid_argument (SortConfig::validate, or high_score outside [0, 1]).
+  explicit SortTracker(const SortConfig& config = SortConfig(), double high_score = 0.0);
 
   /// Tracks one frame of detections: boxes (N, 4) x1 y1 x2 y2 with x2 > x1 and y2 > y1, all
   /// finite; scores (N,), finite; labels (N,) class ids. Returns all live tracks in increasing
@@ -108,6 +115,7 @@ class SortTracker {
   void reset();
 
   const SortConfig& config() const { return config_; }
+  double high_score() const { return high_score_; }
   /// Updates since construction or reset().
   long frame_count() const { return frame_count_; }
 
@@ -125,7 +133,12 @@ class SortTracker {
     static Entry load(ArchiveReader& r);
   };
 
+  // Steps 2 and 3 for `detections` (indices into boxes) and the tracks still unmatched.
+  void associate(const Boxes& boxes, const Eigen::VectorXd& scores, const Eigen::VectorXi& labels,
+                 const std::vector<int>& detections, std::vector<char>& det_matched);
+
   SortConfig config_;
+  double high_score_ = 0.0;
   std::vector<Entry> entries_;  // increasing track id
   long frame_count_ = 0;
   int next_id_ = 1;
