@@ -2,14 +2,18 @@
 
 Usage:
     .venv/bin/python benchmarks/bench_orb.py [--frames 30] [--source auto|kitti|sim|noise]
-        [--seq DIR] [--repeat 1]
+        [--seq DIR] [--repeat 1] [--engine-threads N]
 
 Sources: ``kitti`` the grey KITTI odometry snippet in the shared data (1226x370), ``sim`` the
 ``image_02/`` frames of a motslam sequence folder given by ``--seq`` (e.g. made by
 ``motslam synth --scenario static --frames 30 --out /tmp/orb_seq``; 1242x375), ``noise`` a
 procedural textured 1242x375 image per frame. ``auto`` takes kitti when present, else noise.
-Prints the median, 95th percentile and mean time per frame, the keypoint counts, and the time
-of matching two frames' descriptors by brute force (``match_descriptors``).
+Prints the median, 95th percentile and mean time per frame, the same as multiples of the
+median of OpenCV's ``ORB_create(nfeatures=2000).detectAndCompute`` (one thread, timed on each
+frame just before the extractor, so both see the same load), the keypoint counts per level, and
+the time of matching two frames' descriptors by brute force (``match_descriptors``).
+``--engine-threads`` sets the engine's OpenCV threads (``_core.set_num_threads``; the levels
+of the pyramid are extracted in parallel on them).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from motslam import _core
@@ -65,7 +70,13 @@ def main() -> None:
     parser.add_argument("--source", choices=["auto", "kitti", "sim", "noise"], default="auto")
     parser.add_argument("--seq", type=Path, help="sequence folder for --source sim")
     parser.add_argument("--repeat", type=int, default=1, help="passes over the frames")
+    parser.add_argument(
+        "--engine-threads", type=int, default=None, help="the engine's OpenCV threads"
+    )
     args = parser.parse_args()
+    cv2.setNumThreads(1)
+    if args.engine_threads is not None:
+        _core.set_num_threads(args.engine_threads)
 
     source = args.source
     if source == "auto":
@@ -80,30 +91,42 @@ def main() -> None:
         frames = noise_frames(args.frames)
 
     orb = _core.OrbExtractor()
-    for img in frames[:2]:  # warm-up: page faults, OpenCV's first calls
+    reference = cv2.ORB_create(nfeatures=2000)
+    greys = [cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img for img in frames]
+    for img, grey in zip(frames[:2], greys[:2], strict=False):  # warm-up: page faults
         orb.extract(img)
-    times, counts = [], []
+        reference.detectAndCompute(grey, None)
+    times, cv_times, counts, levels = [], [], [], []
     for _ in range(args.repeat):
-        for img in frames:
+        for img, grey in zip(frames, greys, strict=True):
+            t0 = time.perf_counter()
+            reference.detectAndCompute(grey, None)
+            cv_times.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             f = orb.extract(img)
             times.append(time.perf_counter() - t0)
             counts.append(len(f))
-    ms = 1e3 * np.asarray(times)
+            levels.append(np.bincount(f.octaves, minlength=orb.n_levels))
+    ms, cv_ms = 1e3 * np.asarray(times), 1e3 * np.asarray(cv_times)
+    floor = float(np.median(cv_ms))
     h, w = frames[0].shape[:2]
     kind = "RGB" if frames[0].ndim == 3 else "grey"
     cpu = platform.processor() or platform.machine()
     print(
         f"ORB extraction ({source}, {w}x{h} {kind}, {len(times)} frames, n_features=2000, "
-        f"8 levels, scale 1.2) on {cpu}, {os.cpu_count()} cores"
+        f"8 levels, scale 1.2) on {cpu}, {os.cpu_count()} cores, load average "
+        f"{os.getloadavg()[0]:.1f}, engine OpenCV threads {_core.get_num_threads()}"
     )
+    print(f"  OpenCV ORB (1 thread): median {floor:.2f} ms, p95 {np.percentile(cv_ms, 95):.2f} ms")
     print(
-        f"  time per frame: median {np.median(ms):.1f} ms, p95 {np.percentile(ms, 95):.1f} ms, "
-        f"mean {ms.mean():.1f} ms, min {ms.min():.1f} ms"
+        f"  time per frame: median {np.median(ms):.2f} ms ({np.median(ms) / floor:.2f}x OpenCV), "
+        f"p95 {np.percentile(ms, 95):.2f} ms ({np.percentile(ms, 95) / floor:.2f}x), "
+        f"mean {ms.mean():.2f} ms, min {ms.min():.2f} ms"
     )
     print(
         f"  keypoints per frame: median {int(np.median(counts))}, min {min(counts)}, "
-        f"max {max(counts)}"
+        f"max {max(counts)}; per level (median): "
+        + " ".join(str(int(v)) for v in np.median(np.asarray(levels), axis=0))
     )
     # Brute-force matching of two frames' descriptors: every Hamming distance, each direction.
     a, b = orb.extract(frames[0]).descriptors, orb.extract(frames[-1]).descriptors

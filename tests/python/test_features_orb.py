@@ -17,6 +17,10 @@ SHARED_DATA = Path(
     )
 )
 KITTI_SNIPPET = SHARED_DATA / "kitti_odom_snippets" / "seq06_f000-050" / "image_0"
+# OpenCV's ORB keeps the strongest corners wherever they cluster; the quadtree spreads the
+# budget over the image, which tracking needs, and costs correct matches under a warp: on frame
+# 10 the bound extractor finds 0.71x (rotation) and 0.68x (scale) OpenCV's.
+MATCH_RATIO_FLOOR = 0.6
 
 
 def textured_image(width: int, height: int, seed: int, n_shapes: int = 2500) -> np.ndarray:
@@ -176,3 +180,65 @@ def test_real_kitti_frame(orb: _core.OrbExtractor) -> None:
     assert len(m) > 300
     motion = np.linalg.norm(f1.keypoints[m[:, 1]] - f0.keypoints[m[:, 0]], axis=1)
     assert np.median(motion) < 20.0
+
+
+def test_output_does_not_depend_on_the_engine_thread_count(
+    orb: _core.OrbExtractor, kitti_sized: np.ndarray
+) -> None:
+    before = _core.get_num_threads()
+    try:
+        _core.set_num_threads(1)
+        ref = orb.extract(kitti_sized)
+        for threads in (0, 2):
+            _core.set_num_threads(threads)
+            f = orb.extract(kitti_sized)
+            np.testing.assert_array_equal(f.keypoints, ref.keypoints)
+            np.testing.assert_array_equal(f.octaves, ref.octaves)
+            np.testing.assert_array_equal(f.angles, ref.angles)
+            np.testing.assert_array_equal(f.descriptors, ref.descriptors)
+    finally:
+        _core.set_num_threads(before)
+
+
+def _correct_matches(
+    pts0: np.ndarray, d0: np.ndarray, pts1: np.ndarray, d1: np.ndarray, inv: np.ndarray
+) -> tuple[int, float]:
+    """Cross-checked brute-force matches (Hamming <= 50) of image 1 against image 0 whose
+    partner lies within 2.5 px of the true position (inv maps image 1 to image 0); their
+    count and their share of the matches."""
+    import cv2
+
+    m = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(d0, d1)
+    pairs = np.asarray([(x.queryIdx, x.trainIdx) for x in m if x.distance <= 50]).reshape(-1, 2)
+    true = pts1[pairs[:, 1]] @ inv[:, :2].T + inv[:, 2]
+    ok = np.linalg.norm(true - pts0[pairs[:, 0]], axis=1) < 2.5
+    return int(ok.sum()), float(ok.mean())
+
+
+@pytest.mark.parametrize(("angle", "scale"), [(10.0, 1.0), (0.0, 0.8)])
+def test_matches_under_a_known_warp_as_well_as_opencv(
+    orb: _core.OrbExtractor, angle: float, scale: float
+) -> None:
+    """A real KITTI frame against itself rotated or downscaled about its centre: the bound
+    extractor finds about as many correct matches as OpenCV's ORB with the same budget."""
+    if not KITTI_SNIPPET.is_dir():
+        pytest.skip(f"shared KITTI snippet not found at {KITTI_SNIPPET}")
+    import cv2
+
+    from motslam.data import read_image
+
+    img = read_image(KITTI_SNIPPET / "000010.png")
+    h, w = img.shape
+    A = cv2.getRotationMatrix2D((0.5 * (w - 1), 0.5 * (h - 1)), angle, scale)
+    inv = cv2.invertAffineTransform(A)
+    warped = cv2.warpAffine(img, A, (w, h))
+    a, b = orb.extract(img), orb.extract(warped)
+    ours = _correct_matches(a.keypoints, a.descriptors, b.keypoints, b.descriptors, inv)
+    cv_orb = cv2.ORB_create(nfeatures=2000)
+    k0, e0 = cv_orb.detectAndCompute(img, None)
+    k1, e1 = cv_orb.detectAndCompute(warped, None)
+    theirs = _correct_matches(
+        np.asarray([k.pt for k in k0]), e0, np.asarray([k.pt for k in k1]), e1, inv
+    )
+    assert ours[0] >= MATCH_RATIO_FLOOR * theirs[0], (ours, theirs)
+    assert ours[1] >= theirs[1] - 0.05, (ours, theirs)
