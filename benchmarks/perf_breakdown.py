@@ -13,7 +13,7 @@ matching ``--exclude`` (by default local mapping, which runs on keyframes only a
 its own thread), so the figures are the per-frame cost of the step. Prints the share of those
 samples per stage of ``System::step`` (the first frame below it in the chain; worker-thread
 samples are put under the engine function that handed them out), per shared object of the
-leaf frame, and per leaf function.
+leaf frame, per leaf function, and per engine function with all it calls.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def stage_of(frames: list[tuple[str, str]]) -> str:
     outermost motslam:: frame (a worker thread's entry into the engine)."""
     names = [s for s, _ in frames]
     for i, s in enumerate(names):
-        if s.startswith("motslam::System::step("):
+        if s == "motslam::System::step" or s.startswith("motslam::System::step("):
             return _short(names[i - 1]) if i > 0 else "System::step itself"
     outer = [s for s in names if s.startswith("motslam::")]
     return _short(outer[-1]) + " [worker thread]" if outer else "?"
@@ -85,6 +85,7 @@ def main() -> None:
     by_stage: Counter[str] = Counter()
     by_dso: Counter[str] = Counter()
     by_leaf: Counter[str] = Counter()
+    inclusive: Counter[str] = Counter()
     total = kept = 0
     for period, frames in samples(args.script):
         total += period
@@ -96,6 +97,8 @@ def main() -> None:
         by_stage[stage_of(frames)] += period
         by_dso[frames[0][1]] += period
         by_leaf[f"{_short(frames[0][0])} ({frames[0][1]})"] += period
+        for name in {_short(s) for s, _ in frames if s.startswith("motslam::")}:
+            inclusive[name] += period
     if kept == 0:
         raise SystemExit("no engine samples: was perf run with --call-graph dwarf?")
     print(
@@ -106,6 +109,7 @@ def main() -> None:
         ("stage (child of System::step)", by_stage, args.top),
         ("shared object of the leaf", by_dso, 12),
         ("leaf function", by_leaf, args.top),
+        ("engine function, inclusive (itself and what it calls)", inclusive, args.top),
     ):
         print(f"\n| {title} | % of engine samples |\n|---|---|")
         for name, n in counter.most_common(top):

@@ -294,7 +294,8 @@ std::vector<cv::KeyPoint> OrbExtractor::detect_corners(const cv::Mat& img, const
 
   // One FAST pass at ini_fast over the whole level, then ORB-SLAM's fallback at min_fast in the
   // cells that pass left empty. The cells tile [min + 3, max - 3) exactly as FAST run cell by
-  // cell would, at half its cost (docs/experiments.md, "The extractor's FAST pass").
+  // cell would, at about half its cost (docs/experiments.md, "The extractor's FAST pass and
+  // the step's profile").
   std::vector<cv::KeyPoint> found;
   cv::FAST(img(cv::Range(min_y, max_y), cv::Range(min_x, max_x)), found, config_.ini_fast, true);
   std::vector<char> occupied(static_cast<size_t>(n_rows) * n_cols, 0);
