@@ -44,14 +44,14 @@ Features = tuple[Array, npt.NDArray[np.uint8]]
 def motslam_features(orb: _core.OrbExtractor, img: npt.NDArray[np.uint8]) -> Features:
     """Level-0 keypoint positions and descriptors of the bound extractor."""
     f = orb.extract(img)
-    return np.asarray(f.keypoints, np.float64), np.asarray(f.descriptors)
+    return np.asarray(f.keypoints, np.float64), np.asarray(f.descriptors, np.uint8)
 
 
 def opencv_features(orb: cv2.ORB, img: npt.NDArray[np.uint8]) -> Features:
     """The same from OpenCV's ORB."""
     kps, desc = orb.detectAndCompute(img, None)
     pts = np.asarray([k.pt for k in kps], np.float64).reshape(-1, 2)
-    return pts, (desc if desc is not None else np.zeros((0, 32), np.uint8))
+    return pts, np.asarray(desc if desc is not None else np.zeros((0, 32)), np.uint8)
 
 
 def cross_matches(d0: npt.NDArray[np.uint8], d1: npt.NDArray[np.uint8]) -> npt.NDArray[np.intp]:
@@ -127,7 +127,7 @@ def main() -> None:
     for name, extract in extractors.items():
         for warp, (angle, scale) in warps.items():
             A = cv2.getRotationMatrix2D(centre, angle, scale)
-            inv = cv2.invertAffineTransform(A)
+            inv = np.asarray(cv2.invertAffineTransform(A), np.float64)
             s = np.mean(
                 [
                     warp_scores(extract(im), extract(cv2.warpAffine(im, A, (w, h))), inv, (w, h))

@@ -65,7 +65,7 @@ def stage_of(frames: list[tuple[str, str]]) -> str:
 
 def _short(sym: str) -> str:
     """A symbol without its argument list."""
-    depth, out = 0, []
+    depth, out = 0, list[str]()
     for ch in sym:
         if ch == "(" and depth == 0 and out and out[-1] != "(":
             break
