@@ -19,7 +19,7 @@ SHARED_DATA = Path(
 KITTI_SNIPPET = SHARED_DATA / "kitti_odom_snippets" / "seq06_f000-050" / "image_0"
 # OpenCV's ORB keeps the strongest corners wherever they cluster; the quadtree spreads the
 # budget over the image, which tracking needs, and costs correct matches under a warp: on frame
-# 10 the bound extractor finds 0.71x (rotation) and 0.68x (scale) OpenCV's.
+# 10 the bound extractor finds 0.71x (rotation) and 0.69x (scale) OpenCV's.
 MATCH_RATIO_FLOOR = 0.6
 
 
@@ -180,24 +180,6 @@ def test_real_kitti_frame(orb: _core.OrbExtractor) -> None:
     assert len(m) > 300
     motion = np.linalg.norm(f1.keypoints[m[:, 1]] - f0.keypoints[m[:, 0]], axis=1)
     assert np.median(motion) < 20.0
-
-
-def test_output_does_not_depend_on_the_engine_thread_count(
-    orb: _core.OrbExtractor, kitti_sized: np.ndarray
-) -> None:
-    before = _core.get_num_threads()
-    try:
-        _core.set_num_threads(1)
-        ref = orb.extract(kitti_sized)
-        for threads in (0, 2):
-            _core.set_num_threads(threads)
-            f = orb.extract(kitti_sized)
-            np.testing.assert_array_equal(f.keypoints, ref.keypoints)
-            np.testing.assert_array_equal(f.octaves, ref.octaves)
-            np.testing.assert_array_equal(f.angles, ref.angles)
-            np.testing.assert_array_equal(f.descriptors, ref.descriptors)
-    finally:
-        _core.set_num_threads(before)
 
 
 def _correct_matches(

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/core/utility.hpp>
-#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -216,74 +214,6 @@ TEST(OrbExtractor, FallbackThresholdFindsCornersInLowContrastCells) {
   EXPECT_EQ(n_without, 0);
   EXPECT_GT(n_with, 50);
   EXPECT_LT(max_with, 20.f);  // found with threshold 7, so scored below 20
-}
-
-TEST(OrbExtractor, OutputDoesNotDependOnOpenCvsThreadCount) {
-  // The levels run on OpenCV's threads; sequential, one, two and four threads give the same
-  // keypoints, attributes and descriptors, in the same order.
-  const int before = cv::getNumThreads();
-  const OrbExtractor orb;
-  const cv::Mat img = textured_image(1242, 375, 23);
-  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(255));
-  mask(cv::Rect(300, 100, 400, 150)).setTo(0);
-  cv::setNumThreads(1);
-  const OrbFeatures ref = orb.extract(img, mask);
-  ASSERT_GT(ref.keypoints.size(), 1800u);
-  for (int threads : {0, 2, 4}) {
-    cv::setNumThreads(threads);
-    const OrbFeatures f = orb.extract(img, mask);
-    ASSERT_EQ(f.keypoints.size(), ref.keypoints.size()) << threads;
-    for (size_t i = 0; i < f.keypoints.size(); ++i) {
-      ASSERT_EQ(f.keypoints[i].pt, ref.keypoints[i].pt) << threads << " " << i;
-      ASSERT_EQ(f.keypoints[i].octave, ref.keypoints[i].octave);
-      ASSERT_EQ(f.keypoints[i].angle, ref.keypoints[i].angle);
-      ASSERT_EQ(f.keypoints[i].response, ref.keypoints[i].response);
-    }
-    EXPECT_EQ(cv::norm(f.descriptors, ref.descriptors, cv::NORM_L1), 0.0) << threads;
-  }
-  cv::setNumThreads(before);
-}
-
-TEST(OrbExtractor, WeakCornersOnlyInCellsWithoutStrongOnes) {
-  // ORB-SLAM's rule, checked against cv::FAST on the level: a keypoint scoring below ini_fast
-  // lies in a grid cell where FAST at ini_fast (with its non-maximum suppression over the
-  // level) finds nothing, and every strong corner FAST finds is one FAST at ini_fast finds.
-  cv::Mat img = textured_image(1242, 375, 29);
-  cv::Mat right = img(cv::Rect(700, 0, 542, 375));
-  right.convertTo(right, CV_8UC1, 24.0 / 255.0, 110.0);  // low contrast: fallback cells
-  const OrbExtractor orb;
-  const OrbFeatures f = orb.extract(img);
-  const cv::Mat& level = img;  // level 0
-  const int lo = OrbExtractor::kEdgeThreshold - 3;
-  const int w = level.cols - 2 * lo, h = level.rows - 2 * lo;
-  const int n_cols = w / OrbExtractor::kCellSize, n_rows = h / OrbExtractor::kCellSize;
-  const int cell_w = (w + n_cols - 1) / n_cols, cell_h = (h + n_rows - 1) / n_rows;
-  std::vector<cv::KeyPoint> strong;
-  cv::FAST(level(cv::Rect(lo, lo, w, h)), strong, 20, true);
-  std::set<int> occupied;
-  std::set<std::pair<int, int>> strong_px;
-  for (const cv::KeyPoint& kp : strong) {
-    occupied.insert((static_cast<int>(kp.pt.y) - 3) / cell_h * n_cols +
-                    (static_cast<int>(kp.pt.x) - 3) / cell_w);
-    strong_px.insert({static_cast<int>(kp.pt.x) + lo, static_cast<int>(kp.pt.y) + lo});
-  }
-  int n_weak = 0, n_strong = 0;
-  for (const cv::KeyPoint& kp : f.keypoints) {
-    if (kp.octave != 0) continue;
-    const int x = static_cast<int>(std::lround(kp.pt.x));
-    const int y = static_cast<int>(std::lround(kp.pt.y));
-    if (kp.response < 20.f) {
-      ++n_weak;
-      EXPECT_EQ(occupied.count((y - lo - 3) / cell_h * n_cols + (x - lo - 3) / cell_w), 0u)
-          << kp.pt;
-      EXPECT_GE(kp.response, 7.f);
-    } else {
-      ++n_strong;
-      EXPECT_EQ(strong_px.count({x, y}), 1u) << kp.pt;
-    }
-  }
-  EXPECT_GT(n_weak, 30);
-  EXPECT_GT(n_strong, 200);
 }
 
 TEST(OrbExtractor, IntensityCentroidOfARamp) {

@@ -1,9 +1,9 @@
 #pragma once
 
-// ORB features as ORB-SLAM extracts them: a scale pyramid, FAST corners with a fallback
-// threshold in the grid cells where the first finds none, a quadtree per level that spreads the
-// keypoints over the image, the intensity-centroid orientation and steered BRIEF (rBRIEF)
-// descriptors on the blurred level images. The levels are extracted on OpenCV's threads.
+// ORB features as ORB-SLAM extracts them: a scale pyramid, FAST corners found cell by cell with
+// a fallback threshold, a quadtree per level that spreads the keypoints over the image, the
+// intensity-centroid orientation and steered BRIEF (rBRIEF) descriptors on the blurred level
+// images.
 
 #include <opencv2/core.hpp>
 
@@ -50,22 +50,17 @@ class OrbExtractor {
   /// No keypoint lies closer than this to a level image's border (covers the rotated BRIEF
   /// pattern and the orientation patch).
   static constexpr int kEdgeThreshold = 19;
-  /// Side of the grid cells of the fallback threshold, in level pixels.
+  /// Side of the cells where FAST runs with its own threshold, in level pixels.
   static constexpr int kCellSize = 30;
 
   /// Throws std::invalid_argument naming the setting unless n_features >= 1,
   /// scale_factor > 1, n_levels >= 1 and 1 <= min_fast <= ini_fast <= 255.
   explicit OrbExtractor(const OrbConfig& config = OrbConfig());
 
-  /// Features of an 8-bit image (CV_8UC1 grey, or CV_8UC3 taken as RGB). On each level, FAST
-  /// with non-maximum suppression runs once at ini_fast over the level; a grid cell (about
-  /// kCellSize px) where it finds no corner gets the corners of FAST at min_fast over that
-  /// cell alone, as ORB-SLAM's fallback. `mask`, if not empty, is CV_8UC1 of the image's
-  /// size: keypoints whose level-0 pixel has mask 0 are dropped before the distribution, so
-  /// the budget goes elsewhere. The levels run in parallel on OpenCV's threads
-  /// (cv::setNumThreads) and are joined in level order: the output does not depend on the
-  /// thread count. Throws std::invalid_argument for an empty image, another type, or a mask of
-  /// another size/type.
+  /// Features of an 8-bit image (CV_8UC1 grey, or CV_8UC3 taken as RGB). `mask`, if not
+  /// empty, is CV_8UC1 of the image's size: keypoints whose level-0 pixel has mask 0 are
+  /// dropped before the distribution, so the budget goes elsewhere. Throws
+  /// std::invalid_argument for an empty image, another type, or a mask of another size/type.
   OrbFeatures extract(const cv::Mat& image, const cv::Mat& mask = cv::Mat()) const;
 
   /// The grey pyramid of ORB-SLAM: level 0 the image, level l resized (bilinear) from level
@@ -87,14 +82,6 @@ class OrbExtractor {
   const std::vector<int>& features_per_level() const { return features_per_level_; }
 
  private:
-  // The FAST corners of one level `img` (level pixels) that the mask keeps; image_size is the
-  // level-0 size.
-  std::vector<cv::KeyPoint> detect_corners(const cv::Mat& img, const cv::Mat& mask,
-                                           const cv::Size& image_size) const;
-  // The distributed, oriented and described keypoints of one level, in level-0 pixels.
-  OrbFeatures extract_level(int level, const cv::Mat& img, const cv::Mat& mask,
-                            const cv::Size& image_size) const;
-
   OrbConfig config_;
   std::vector<double> scale_factors_, inv_scale_factors_, level_sigma2_, inv_level_sigma2_;
   std::vector<int> features_per_level_;
