@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +14,7 @@ except ImportError:
     pass
 
 from net_outputs import Det3, Inst
+from torch_fixtures import one_torch_thread  # noqa: E402, F401  (autouse)
 
 import motslam.sim
 from motslam._core import project_box3d
@@ -25,20 +25,6 @@ from motslam.frontends.neural import WEIGHT_FILES, NeuralFrontend
 from motslam.frontends.oracle import tracked_labels
 from motslam.labels import CLASS_IDS
 from motslam.nets.checkpoint import CheckpointError
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """One torch thread (see test_nets_maskrcnn.py)."""
-    try:
-        import torch
-    except ImportError:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ except ImportError:
     pass
 
 from net_outputs import Det3, Inst
+from torch_fixtures import one_torch_thread  # noqa: E402, F401  (autouse)
 
 import motslam.sim
 from motslam.data import Sequence
@@ -39,20 +39,6 @@ from motslam.loaders import SequenceLoader
 from motslam.run import SKIPPED, run_loader
 
 FRAMES = 6
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """One torch thread (see test_nets_maskrcnn.py)."""
-    try:
-        import torch
-    except ImportError:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 import pickle
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
+
+from torch_fixtures import one_torch_thread  # noqa: E402, F401  (autouse)
 
 from motslam.labels import CLASS_IDS  # noqa: E402
 from motslam.nets.checkpoint import CheckpointError  # noqa: E402
@@ -28,16 +29,6 @@ from motslam.nets.detectron2_keys import (  # noqa: E402
 from motslam.nets.maskrcnn import MaskRCNN, legacy_torchvision_key  # noqa: E402
 
 UNUSED_IDS = sorted(set(range(1, 91)) - set(COCO_CATEGORY_IDS))
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    """One torch thread: on a busy 2-core machine, OpenMP's two threads wait on each other
-    at every small operation (measured 10x slower than one thread)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def _image(width: int, height: int, seed: int = 0) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -12,20 +11,14 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("onnx", reason="the export needs the onnx extra")
 pytest.importorskip("onnxruntime", reason="the onnx extra")
 
+from torch_fixtures import one_torch_thread  # noqa: E402, F401  (autouse)
+
 from motslam.nets.bts import BTS  # noqa: E402
 from motslam.nets.dd3d import DD3D  # noqa: E402
 from motslam.nets.maskrcnn import MaskRCNN  # noqa: E402
 from motslam.nets.onnx_runtime import OnnxRuntimeModule, use_onnxruntime  # noqa: E402
 
 K = np.array([[200.0, 0.0, 96.0], [0.0, 200.0, 32.0], [0.0, 0.0, 1.0]])
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread() -> Iterator[None]:
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def image(seed: int, height: int = 64, width: int = 192) -> np.ndarray:
