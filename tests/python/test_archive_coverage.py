@@ -42,6 +42,7 @@ NOT_SAVED: dict[tuple[str, str], str] = {
     ("ObjectTracker", "objects_"): "a reference to the System's ObjectMap, which saves itself",
     ("ObjectTracker", "optimizer_"): "no state: made from the Config",
     ("SortTracker", "config_"): "settings: Config.sort",
+    ("SortTracker", "high_score_"): "settings: from Config.sort_low_score",
     ("World3dTracker", "options_"): "settings: made from the Config (world3d_options)",
     ("StaticObjectClassifier", "options_"): "settings: made from the Config",
     ("StandingObjectFusion", "options_"): "settings: made from the Config",
