@@ -170,6 +170,24 @@ void check_masks(const Detections& d, int w, int h) {
   }
 }
 
+// A confirmed track the detector missed in this frame, matched at least twice before and
+// missed for at most `max_missed` frames, with a usable predicted box. It keeps its box's
+// keypoints out of the background (missed_track_frames) and may be reported
+// (report_missed_frames).
+bool missed_track_alive(const Track& t, int max_missed) {
+  return t.detection_index < 0 && t.confirmed && t.hits >= 2 &&
+         t.time_since_update <= max_missed && t.box.allFinite() && t.box(2) > t.box(0) &&
+         t.box(3) > t.box(1);
+}
+
+// The rows `index` of `all` (the detections kept by the score filter).
+SortTracker::Boxes rows_of(const SortTracker::Boxes& all, const std::vector<int>& index) {
+  SortTracker::Boxes out(static_cast<Eigen::Index>(index.size()), 4);
+  for (size_t j = 0; j < index.size(); ++j) out.row(static_cast<Eigen::Index>(j)) = all.row(index[j]);
+  return out;
+}
+
+
 }  // namespace
 
 void check_frame_input(const FrameInput& input, const PinholeCamera& camera) {
@@ -363,11 +381,6 @@ StepResult System::step(const FrameInput& input) {
   return out;
 }
 
-bool System::reported_while_missed(const Track& t) const {
-  return t.confirmed && t.hits >= 2 && t.time_since_update >= 1 &&
-         t.time_since_update <= config_.report_missed_frames && t.box.allFinite() &&
-         t.box(2) > t.box(0) && t.box(3) > t.box(1);
-}
 
 void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
   for (TrackedObject& t : out.objects) {
@@ -436,34 +449,27 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
   for (int k = 0; k < d.size(); ++k) {
     if (d.scores(k) >= min_score) kept.push_back(k);
   }
+  const int nk = static_cast<int>(kept.size());
+  SortTracker::Boxes boxes = rows_of(d.boxes, kept);
+  Eigen::VectorXd scores(nk);
+  Eigen::VectorXi labels(nk);
+  for (int j = 0; j < nk; ++j) {
+    scores(j) = d.scores(kept[j]);
+    labels(j) = d.labels(kept[j]);
+  }
   std::vector<Track> tracks;
   if (world3d) {
     World3dDetections wd;
-    const int nk = static_cast<int>(kept.size());
-    wd.boxes.resize(nk, 4);
-    wd.scores.resize(nk);
-    wd.labels.resize(nk);
+    wd.boxes = boxes;
+    wd.scores = scores;
+    wd.labels = labels;
     wd.boxes3d.resize(nk, 7);
-    for (int j = 0; j < nk; ++j) {
-      wd.boxes.row(j) = d.boxes.row(kept[j]);
-      wd.scores(j) = d.scores(kept[j]);
-      wd.labels(j) = d.labels(kept[j]);
-      wd.boxes3d.row(j) = d.boxes3d.row(kept[j]);
-    }
+    for (int j = 0; j < nk; ++j) wd.boxes3d.row(j) = d.boxes3d.row(kept[j]);
     // The camera is tracked after its keypoints are labelled: its predicted pose places this
     // frame's 3D boxes for the matching; fuse() redoes it with the final pose.
     const std::optional<SE3> T_cw = tracker_->predicted_T_cw();
     tracks = world3d_.update(wd, T_cw ? T_cw->inverse() : SE3());
   } else {
-    const int nk = static_cast<int>(kept.size());
-    SortTracker::Boxes boxes(nk, 4);
-    Eigen::VectorXd scores(nk);
-    Eigen::VectorXi labels(nk);
-    for (int j = 0; j < nk; ++j) {
-      boxes.row(j) = d.boxes.row(kept[j]);
-      scores(j) = d.scores(kept[j]);
-      labels(j) = d.labels(kept[j]);
-    }
     tracks = sort_.update(boxes, scores, labels);
   }
   // Low-score detections that extend no track are dropped, as if the tracker never saw them.
@@ -481,10 +487,11 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
   for (Track& t : tracks) {
     if (t.detection_index >= 0) t.detection_index = index[static_cast<size_t>(t.detection_index)];
   }
-  kept = used;
+  if (used.size() != kept.size()) {
+    kept = used;
+    boxes = rows_of(d.boxes, kept);
+  }
   const int n = static_cast<int>(kept.size());
-  SortTracker::Boxes boxes(n, 4);
-  for (int j = 0; j < n; ++j) boxes.row(j) = d.boxes.row(kept[j]);
   measurements.clear();
   for (const Track& t : tracks) {
     ObjectMeasurement m;
@@ -507,7 +514,7 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
     }
   }
   for (const Track& t : tracks) {
-    if (t.detection_index < 0 ? !reported_while_missed(t)
+    if (t.detection_index < 0 ? !missed_track_alive(t, config_.report_missed_frames)
                               : !t.confirmed && !config_.report_tentative_objects) {
       continue;
     }
@@ -528,11 +535,7 @@ void System::track_objects(const Detections& d, Frame& frame, StepResult& out,
   SortTracker::Boxes missed_boxes(0, 4);
   std::vector<int> missed_ids;
   for (const Track& t : tracks) {
-    if (t.detection_index >= 0 || !t.confirmed || t.hits < 2 ||
-        t.time_since_update > config_.missed_track_frames || !t.box.allFinite() ||
-        t.box(2) <= t.box(0) || t.box(3) <= t.box(1)) {
-      continue;
-    }
+    if (!missed_track_alive(t, config_.missed_track_frames)) continue;
     missed_boxes.conservativeResize(missed_boxes.rows() + 1, 4);
     missed_boxes.row(missed_boxes.rows() - 1) = t.box.transpose();
     missed_ids.push_back(t.track_id);

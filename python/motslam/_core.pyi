@@ -694,7 +694,7 @@ class Config:
     @property
     def ba_iterations_refine(self) -> int:
         """
-        Iterations of its second round, without outliers or robust loss (ORB-SLAM: 10).
+        Iterations of its second round, without outliers or robust loss (ORB-SLAM2: 10; 0 skips it, as ORB-SLAM3).
         """
     @ba_iterations_refine.setter
     def ba_iterations_refine(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
@@ -705,6 +705,13 @@ class Config:
         """
     @ba_iterations_robust.setter
     def ba_iterations_robust(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def ba_threads(self) -> int:
+        """
+        Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other core).
+        """
+    @ba_threads.setter
+    def ba_threads(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def camera(self) -> PinholeCamera:
         """

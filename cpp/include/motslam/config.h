@@ -190,6 +190,7 @@ struct Config {
   int max_fixed_keyframes_ba = -1;
   int ba_iterations_robust = 5;
   int ba_iterations_refine = 10;
+  int ba_threads = 1;
   double cull_found_ratio = 0.25;
   int cull_min_observations = 2;
   double keyframe_redundancy = 0.9;
@@ -544,7 +545,11 @@ void visit_config_fields(V&& v) {
   v(f("ba_iterations_robust", &C::ba_iterations_robust, R::at_least(0),
       "Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM: 5)."));
   v(f("ba_iterations_refine", &C::ba_iterations_refine, R::at_least(0),
-      "Iterations of its second round, without outliers or robust loss (ORB-SLAM: 10)."));
+      "Iterations of its second round, without outliers or robust loss (ORB-SLAM2: 10; 0 "
+      "skips it, as ORB-SLAM3)."));
+  v(f("ba_threads", &C::ba_threads, R::at_least(1),
+      "Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other "
+      "core)."));
   v(f("cull_found_ratio", &C::cull_found_ratio, R::closed(0.0, 1.0),
       "A recent point is culled when found/visible falls below this (ORB-SLAM: 0.25) ..."));
   v(f("cull_min_observations", &C::cull_min_observations, R::at_least(0),

@@ -222,9 +222,6 @@ class System {
   /// `measurements` receives every live track for the object engine.
   void track_objects(const Detections& detections, Frame& frame, StepResult& out,
                      std::vector<ObjectMeasurement>& measurements);
-  /// A confirmed track the detector missed in this frame is still reported (its predicted box,
-  /// its object state) for up to Config::report_missed_frames frames, once matched twice.
-  bool reported_while_missed(const Track& t) const;
   /// The 3D state of the frame's objects into out.objects (after local mapping; T_wc: the
   /// frame's final pose).
   void fill_object_states(StepResult& out, const SE3& T_wc) const;

@@ -210,6 +210,7 @@ double LocalBa::chi2_of(const Observation& o) {
 }
 
 bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort) {
+  if (iterations <= 0) return false;  // ba_iterations_refine 0: ORB-SLAM3's single round
   ceres::Problem::Options popts;
   popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(popts);
@@ -247,7 +248,7 @@ bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort)
   options.linear_solver_type = ceres::DENSE_SCHUR;
   options.linear_solver_ordering = ordering;
   options.max_num_iterations = iterations;
-  options.num_threads = 1;
+  options.num_threads = config_.ba_threads;
   options.logging_type = ceres::SILENT;
   options.minimizer_progress_to_stdout = false;
   std::optional<AbortCallback> callback;

@@ -18,12 +18,37 @@
 
 namespace motslam {
 
-/// e over (T_cw: 7, p_w: 3), automatically differentiated.
-struct DepthReprojectionError {
+/// e over (T_cw: 7, p_w: 3) with analytic Jacobians.
+class DepthReprojectionError final : public ceres::SizedCostFunction<3, 7, 3> {
+ public:
+  DepthReprojectionError(const PinholeCamera& camera, const Eigen::Vector2d& uv, double depth,
+                         double bf, double inv_sigma = 1.0)
+      : camera_(camera), uv_(uv), ur_(uv.x() - bf / depth), bf_(bf), inv_sigma_(inv_sigma) {}
+  /// The cost function for a keypoint at pixel `uv` with measured depth `depth` (m, > 0),
+  /// `bf` = fx * virtual baseline and weight `inv_sigma` (1/pixels).
+  static ceres::CostFunction* Create(const PinholeCamera& camera, const Eigen::Vector2d& uv,
+                                     double depth, double bf, double inv_sigma = 1.0) {
+    return new DepthReprojectionError(camera, uv, depth, bf, inv_sigma);
+  }
+  /// Fails (returns false) when the point is not in front of the camera.
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  PinholeCamera camera_;
+  Eigen::Vector2d uv_;
+  double ur_;  ///< the virtual right image's u: u - bf / depth
+  double bf_;
+  double inv_sigma_;
+};
+
+/// The same e, differentiated by ceres::AutoDiffCostFunction: the reference the analytic
+/// version is checked and timed against.
+struct DepthReprojectionErrorAutoDiff {
   PinholeCamera camera;
   Eigen::Vector2d uv;
-  double depth;  ///< measured z, metres (> 0)
-  double bf;     ///< fx * virtual baseline, pixels * metres
+  double depth;
+  double bf;
   double inv_sigma = 1.0;
 
   template <typename T>
@@ -45,8 +70,8 @@ struct DepthReprojectionError {
 
   static ceres::CostFunction* Create(const PinholeCamera& camera, const Eigen::Vector2d& uv,
                                      double depth, double bf, double inv_sigma = 1.0) {
-    return new ceres::AutoDiffCostFunction<DepthReprojectionError, 3, 7, 3>(
-        new DepthReprojectionError{camera, uv, depth, bf, inv_sigma});
+    return new ceres::AutoDiffCostFunction<DepthReprojectionErrorAutoDiff, 3, 7, 3>(
+        new DepthReprojectionErrorAutoDiff{camera, uv, depth, bf, inv_sigma});
   }
 };
 
