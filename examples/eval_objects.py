@@ -61,6 +61,7 @@ import numpy as np
 
 import motslam.sim
 from motslam import _core
+from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence, TrackingLabels
 from motslam.eval import evaluate_trajectory
 from motslam.eval.objects import (
@@ -174,11 +175,18 @@ def make_frontend(seq: Sequence, detector: str, seed: int, depth: str = "oracle"
 
 
 def make_config(
-    seq: Sequence, variant: str, detector: str = "oracle", mapping: str = "inline"
+    seq: Sequence,
+    variant: str,
+    detector: str = "oracle",
+    mapping: str = "inline",
+    settings: dict[str, Any] | None = None,
 ) -> _core.Config:
     """``motslam`` mode with the variant's object-BA settings, the front-end's 3D box
-    uncertainty (:data:`DETECTION_DEPTH_SIGMA`) and ``Config.mapping``."""
+    uncertainty (:data:`DETECTION_DEPTH_SIGMA`), ``Config.mapping`` and any other ``settings``
+    (``--set``)."""
     cfg = _core.Config(camera=seq.camera, mode="motslam", mapping=mapping)
+    if settings:
+        cfg = config_from_dict(settings, base=cfg)
     if hasattr(cfg, "object_detection_depth_sigma"):
         cfg.object_detection_depth_sigma = DETECTION_DEPTH_SIGMA[detector]
     for key, value in VARIANTS[variant].items():
@@ -205,10 +213,11 @@ def run_one(
     seed: int,
     depth: str = "oracle",
     mapping: str = "inline",
+    settings: dict[str, Any] | None = None,
 ) -> Run:
     """Run the system over ``seq`` with one front-end and variant, collecting the boxes."""
     frontend = make_frontend(seq, detector, seed, depth)
-    system = System(make_config(seq, variant, detector, mapping))
+    system = System(make_config(seq, variant, detector, mapping, settings))
     log = ObjectBoxLog()
     step_s: list[float] = []
     object_ba: list[tuple[int, float]] = []
@@ -485,8 +494,19 @@ def main(argv: SequenceABC[str] | None = None) -> int:
         choices=("inline", "thread"),
         help="Config.mapping of the runs (thread: local mapping on its own thread)",
     )
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="Config fields of every run, each VALUE read as YAML (ba_iterations_refine=0)",
+    )
     p.add_argument("--json", type=Path, default=None, help="write every figure here")
     args = p.parse_args(argv)
+    try:
+        settings = settings_from_pairs(args.set)
+    except ValueError as err:
+        p.error(str(err))
     if args.frames < 3 or args.replay_frames < 3:
         p.error("--frames, --replay-frames: expected at least 3 frames")
     inputs = [(s, args.frames) for s in args.scenarios]
@@ -515,7 +535,9 @@ def main(argv: SequenceABC[str] | None = None) -> int:
                 if det == "pointrcnn" and not name.startswith("replay:"):
                     continue
                 for variant in variants:
-                    run = run_one(seq, label, det, variant, seed, args.depth, args.mapping)
+                    run = run_one(
+                        seq, label, det, variant, seed, args.depth, args.mapping, settings
+                    )
                     run.input, run.seed = name, seed
                     print(f"  {label} [{det}] {variant}: {run.wall_s:.1f} s", flush=True)
                     runs.append(run)

@@ -694,14 +694,14 @@ class Config:
     @property
     def ba_iterations_refine(self) -> int:
         """
-        Iterations of its second round, without outliers or robust loss (ORB-SLAM2: 10; 0 skips it, as ORB-SLAM3).
+        Iterations of a second round, without outliers or robust loss (0, as ORB-SLAM3: none; ORB-SLAM2: 10).
         """
     @ba_iterations_refine.setter
     def ba_iterations_refine(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
     @property
     def ba_iterations_robust(self) -> int:
         """
-        Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM: 5).
+        Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM3: 10; ORB-SLAM2: 5).
         """
     @ba_iterations_robust.setter
     def ba_iterations_robust(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -177,6 +177,22 @@ def _set(cfg: _core.Config, name: str, value: Any) -> None:
         setattr(cfg, name, value)
     except (TypeError, ValueError) as err:
         raise ValueError(f"Config.{name}: {err}") from None
+
+
+def settings_from_pairs(pairs: Iterable[str]) -> dict[str, Any]:
+    """``["FIELD=VALUE", ...]`` (a command line's ``--set``) as a dict for
+    :func:`config_from_dict`, each VALUE read as YAML (``10``, ``0.3``, ``true``, ``thread``).
+
+    Raises:
+        ValueError: an item without ``=``, named.
+    """
+    out: dict[str, Any] = {}
+    for item in pairs:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set: expected FIELD=VALUE, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
 
 
 def config_from_dict(d: Mapping[str, Any], base: _core.Config | None = None) -> _core.Config:

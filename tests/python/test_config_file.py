@@ -17,6 +17,7 @@ from motslam.config_file import (
     config_to_dict,
     load_config,
     save_config,
+    settings_from_pairs,
 )
 
 
@@ -162,3 +163,20 @@ def test_bad_files_name_file_and_line(tmp_path: Path) -> None:
         load_config(wrong)
     with pytest.raises(ValueError, match="path: expected a .yaml"):
         save_config(tmp_path / "c.toml", motslam.Config())
+
+
+def test_settings_from_pairs_reads_values_as_yaml() -> None:
+    settings = settings_from_pairs(
+        ["ba_iterations_refine=0", "sort_low_score=0.3", "fuse_points=true", "mapping=thread"]
+    )
+    assert settings == {
+        "ba_iterations_refine": 0,
+        "sort_low_score": 0.3,
+        "fuse_points": True,
+        "mapping": "thread",
+    }
+    cfg = config_from_dict(settings)
+    assert (cfg.ba_iterations_refine, cfg.sort_low_score, cfg.fuse_points) == (0, 0.3, True)
+    assert cfg.mapping == "thread"
+    with pytest.raises(ValueError, match="expected FIELD=VALUE, got 'ba_threads'"):
+        settings_from_pairs(["ba_threads"])

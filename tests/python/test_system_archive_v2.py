@@ -1,5 +1,6 @@
 """A map file written by an earlier build (archive format version 2, commit c1255b3) still
-loads, and the loaded system continues with the outputs that build gave, bit for bit.
+loads, and the loaded system continues with the outputs that build gave, to rounding: the
+local BA's analytic stereo Jacobian (since cfeb401) moves poses by about 1e-13 m at keyframes.
 
 The fixture (``data/archive_v2_parked.*``) is a ``parked`` run (416 x 126, 12 frames, seed 0,
 800 ORB features) saved before frame 8; the JSON holds that build's outputs of frames 8-11.
@@ -53,15 +54,19 @@ def test_a_version_2_file_continues_as_its_build_did(
     for step in steps:
         out = system.step(frontend[step["frame"]])
         assert out.tracking_state == step["tracking_state"]
-        assert np.array_equal(out.T_wc, np.array(step["T_wc"])), f"frame {step['frame']}"
+        np.testing.assert_allclose(
+            out.T_wc, step["T_wc"], rtol=0, atol=1e-9, err_msg=f"frame {step['frame']}"
+        )
         assert [o.track_id for o in out.objects] == [o["track_id"] for o in step["objects"]]
         for o, e in zip(out.objects, step["objects"], strict=True):
             assert o.pose_source == e["pose_source"]
-            assert np.array_equal(o.T_wo, np.array(e["T_wo"])), f"track {o.track_id}"
-            assert np.array_equal(o.dims, np.array(e["dims"]))
+            np.testing.assert_allclose(
+                o.T_wo, e["T_wo"], rtol=0, atol=1e-9, err_msg=f"track {o.track_id}"
+            )
+            np.testing.assert_allclose(o.dims, e["dims"], rtol=0, atol=1e-9)
             sources.add(o.pose_source)
     # The saved state carried objects with points and BA-refined poses, not just detections.
     assert {"points", "optimized"} <= sources
     _, poses = system.trajectory()
     assert len(poses) == expected["num_poses"]
-    assert np.array_equal(poses[-1], np.array(expected["trajectory_last"]))
+    np.testing.assert_allclose(poses[-1], expected["trajectory_last"], rtol=0, atol=1e-9)

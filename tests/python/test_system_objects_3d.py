@@ -90,11 +90,11 @@ def test_centres_against_ground_truth(
     system = log.system
     e_sys = centre_errors(seq.labels, system)
     e_det = centre_errors(seq.labels, log.detections)
-    assert np.isfinite(e_sys).sum() >= 50
-    # Measured on this run (highway, 24 frames, 621x188, oracle noise, seed 0): 66 matched Car
-    # rows, system median 1.58 m, the raw 3D detections of the same frames 1.48 m (far cars,
-    # posed from their detections, dominate); the rows posed from points or by the object BA
-    # 0.34 m (7 matched rows).
+    assert np.isfinite(e_sys).sum() >= 40
+    # Measured on this run (highway, 24 frames, 621x188, oracle noise, seed 0, cars labelled
+    # within 80 m): 49 matched Car rows, system median 1.22 m, the raw 3D detections of the same
+    # frames 1.22 m (far cars, posed from their detections, dominate); the rows posed from
+    # points or by the object BA 0.34 m (7 matched rows).
     assert np.nanmedian(e_sys) < 1.7
     assert np.nanmedian(e_sys) < 1.15 * np.nanmedian(e_det)
     tracked = np.isin(system.extra["pose_source"], ["points", "optimized"])

@@ -86,9 +86,10 @@ def test_skipped_frames_with_oracle_depth_in_motslam_mode(seq: Sequence) -> None
     depths = [frontend[i].depth for i in range(len(seq))]
     order = list(range(15)) + list(range(18, 26))
     states, err = _run(seq, order, "motslam", depths=depths)
-    _, err_normal = _run(seq, list(range(15)), "motslam", depths=depths)
+    _, err_normal = _run(seq, list(range(order[-1] + 1)), "motslam", depths=depths)
     assert states == ["ok"] * len(states)
-    # The oracle depth's scale error alone gives about 0.4 m by frame 14.
+    # The oracle depth's scale error alone gives about 0.55 m by frame 25 without the skip;
+    # measured 0.61 m with it.
     assert err.max() < err_normal.max() + 0.2, (err, err_normal)
 
 

@@ -188,8 +188,11 @@ struct Config {
   int covisibility_min_weight = 15;
   int max_local_keyframes_ba = 20;
   int max_fixed_keyframes_ba = -1;
-  int ba_iterations_robust = 5;
-  int ba_iterations_refine = 10;
+  /// ORB-SLAM3's local BA: one robust round of 10 iterations, then the outliers are erased
+  /// (ORB-SLAM2's 5 robust + 10 refining cost a third more for the same accuracy:
+  /// docs/experiments.md, "Keyframe and BA cost").
+  int ba_iterations_robust = 10;
+  int ba_iterations_refine = 0;
   int ba_threads = 1;
   double cull_found_ratio = 0.25;
   int cull_min_observations = 2;
@@ -543,10 +546,11 @@ void visit_config_fields(V&& v) {
       "Fixed keyframes in local BA, those seeing most local points first (< 0: twice the "
       "free ones)."));
   v(f("ba_iterations_robust", &C::ba_iterations_robust, R::at_least(0),
-      "Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM: 5)."));
+      "Levenberg-Marquardt iterations of the local BA's robust round (ORB-SLAM3: 10; "
+      "ORB-SLAM2: 5)."));
   v(f("ba_iterations_refine", &C::ba_iterations_refine, R::at_least(0),
-      "Iterations of its second round, without outliers or robust loss (ORB-SLAM2: 10; 0 "
-      "skips it, as ORB-SLAM3)."));
+      "Iterations of a second round, without outliers or robust loss (0, as ORB-SLAM3: "
+      "none; ORB-SLAM2: 10)."));
   v(f("ba_threads", &C::ba_threads, R::at_least(1),
       "Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other "
       "core)."));

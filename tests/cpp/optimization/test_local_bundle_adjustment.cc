@@ -72,7 +72,9 @@ double mean_point_error(const PlaneMap& s) {
   return sum / n;
 }
 
-TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
+// Points off by 5 cm, the newest keyframe 2 cm off, two observations swapped; the BA with
+// `robust` + `refine` iterations must erase the pair and bring kf2 within `pose_bound` (m).
+void check_disturbed_window(int robust, int refine, double pose_bound) {
   PlaneMap s;
   build(s);
   const auto kf2 = s.window.rbegin()->second;
@@ -103,6 +105,8 @@ TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
   Config config;
   config.camera = plane_camera();
   config.orb = plane_orb();
+  config.ba_iterations_robust = robust;
+  config.ba_iterations_refine = refine;
   const SE3 T0 = s.window.begin()->second->T_cw();
   const std::optional<LocalBaResult> r =
       local_bundle_adjustment(config, s.map, nullptr, *kf2, s.window);
@@ -120,11 +124,23 @@ TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
   const double after = mean_point_error(s);
   // Measured: 8.0 cm -> 1.7 cm, the floor of keypoints placed to a pixel (1.25 cm at 5 m).
   EXPECT_LT(after, 0.3 * before);
-  EXPECT_LT((kf2->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.002);
+  EXPECT_LT((kf2->T_cw().translation() - pose_at(0.6).translation()).norm(), pose_bound);
   // A keyframe outside the window: nothing to do.
   std::map<long, std::shared_ptr<KeyFrame>> without = s.window;
   without.erase(kf2->id());
   EXPECT_FALSE(local_bundle_adjustment(config, s.map, nullptr, *kf2, without));
+}
+
+// The default, ORB-SLAM3's single robust round: the swapped pair still pulls kf2 through the
+// Huber loss until it is erased (measured 7.9 mm from the truth).
+TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
+  const Config defaults;
+  check_disturbed_window(defaults.ba_iterations_robust, defaults.ba_iterations_refine, 0.01);
+}
+
+// ORB-SLAM2's second round without the outliers takes kf2 to within 2 mm.
+TEST(LocalBundleAdjustment, ASecondRoundWithoutTheOutliersRefinesThePose) {
+  check_disturbed_window(5, 10, 0.002);
 }
 
 // The disturbance of the test above without the swapped pair: points off by 5 cm, the newest
