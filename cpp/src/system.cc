@@ -183,10 +183,11 @@ bool missed_track_alive(const Track& t, int max_missed) {
 // The rows `index` of `all` (the detections kept by the score filter).
 SortTracker::Boxes rows_of(const SortTracker::Boxes& all, const std::vector<int>& index) {
   SortTracker::Boxes out(static_cast<Eigen::Index>(index.size()), 4);
-  for (size_t j = 0; j < index.size(); ++j) out.row(static_cast<Eigen::Index>(j)) = all.row(index[j]);
+  for (size_t j = 0; j < index.size(); ++j) {
+    out.row(static_cast<Eigen::Index>(j)) = all.row(index[j]);
+  }
   return out;
 }
-
 
 }  // namespace
 
@@ -380,7 +381,6 @@ StepResult System::step(const FrameInput& input) {
   ms.total = clock.elapsed();
   return out;
 }
-
 
 void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
   for (TrackedObject& t : out.objects) {
