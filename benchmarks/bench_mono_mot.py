@@ -21,9 +21,11 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence, TrackingLabels
 from motslam.eval.kitti_mot import KittiMot
 from motslam.eval.miss_breakdown import FrameTrace, MissBreakdown, miss_breakdown
@@ -35,42 +37,12 @@ from motslam.system import Config, System
 from motslam.tracks import TrackLog
 
 
-def parse_set(items: list[str]) -> dict[str, str]:
-    """``FIELD=VALUE`` pairs."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set: expected FIELD=VALUE, got {item!r}")
-        out[key] = value
-    return out
-
-
-def make_config(overrides: dict[str, str]) -> Config:
-    """The default Config with ``overrides`` (each parsed as the field's current type)."""
-    config = Config()
-    for key, text in overrides.items():
-        if not hasattr(config, key):
-            raise SystemExit(f"--set: Config has no field {key!r}")
-        current = getattr(config, key)
-        value: object
-        if isinstance(current, bool):
-            value = text.lower() in ("1", "true", "yes", "on")
-        elif isinstance(current, (int, float)):
-            value = type(current)(float(text))
-        else:
-            value = text
-        setattr(config, key, value)
-    config.report_tentative_objects = True
-    return config
-
-
-def run_one(seq_dir: Path, seed: int, overrides: dict[str, str]) -> tuple[TrackingLabels, dict]:
+def run_one(seq_dir: Path, seed: int, overrides: dict[str, Any]) -> tuple[TrackingLabels, dict]:
     """Step the system over one sequence; its confirmed rows and the per-frame traces."""
     seq = Sequence(seq_dir)
     frontend = OracleFrontend(seq, seed=seed)
-    config = make_config(overrides)
-    config.camera = seq.camera
+    config = config_from_dict(overrides, base=Config(camera=seq.camera))
+    config.report_tentative_objects = True  # the breakdown's "unconfirmed" cause
     system = System(config)
     log = TrackLog()
     traces: dict[int, FrameTrace] = {}
@@ -99,7 +71,10 @@ def main() -> None:
     p.add_argument("--workdir", type=Path, default=Path("/tmp/motslam_mono_mot"))
     p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE")
     args = p.parse_args()
-    overrides = parse_set(args.set)
+    try:
+        overrides = settings_from_pairs(args.set)
+    except ValueError as err:
+        p.error(str(err))
     pairs: dict[str, tuple[TrackingLabels, TrackingLabels]] = {}
     breakdown = MissBreakdown()
     start = time.perf_counter()
