@@ -8,6 +8,9 @@
 #                               (the benchmark suite, `motslam suite`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ccache (CMakeLists.txt compiles through it when installed) keys on paths relative to the
+# checkout, so a fresh clone reuses what an earlier clone compiled.
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 
 extras="[video,coco]"
 build_options=()
@@ -25,6 +28,8 @@ apt_packages=(
   libopencv-calib3d-dev libopencv-imgcodecs-dev
   libegl1 libegl-mesa0 libgl1
 )
+# ccache: the test scripts' three builds (release, ASan, TSan) in a fresh clone come from it.
+if [[ "${1:-}" == "--dev" ]]; then apt_packages+=(ccache); fi
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

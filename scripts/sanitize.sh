@@ -15,6 +15,9 @@
 # later runs rebuild only what changed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ccache (CMakeLists.txt compiles through it when installed) keys on paths relative to the
+# checkout, so a fresh clone reuses what an earlier clone compiled.
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 start=$SECONDS
 build=${MOTSLAM_ASAN_BUILD:-build/asan}
 py=.venv/bin/python

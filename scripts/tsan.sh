@@ -8,6 +8,9 @@
 # Usage: bash scripts/tsan.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ccache (CMakeLists.txt compiles through it when installed) keys on paths relative to the
+# checkout, so a fresh clone reuses what an earlier clone compiled.
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 start=$SECONDS
 build=${MOTSLAM_TSAN_BUILD:-build/tsan}
 jobs=$(nproc)
