@@ -12,7 +12,8 @@ size (``/proc/self/statm``), and the map's keyframes, points and object points. 
 compares the last block with the first: both ratios must stay near 1 for a bounded system (map
 and keyframe culling; objects erased after ``delta`` frames free their points). An exploring
 camera's map grows with the distance driven unless ``--set max_keyframes=N`` bounds it.
-``--set`` changes a ``Config`` field (``name=value``: true/false, an integer or a float).
+``--set`` changes a ``Config`` field (``name=value``, the value read as YAML; dotted names reach
+the nested groups, e.g. ``sort.max_age=4``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from motslam import _core
+from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
 from motslam.eval import evaluate_trajectory
 from motslam.frontends import OracleFrontend
@@ -38,24 +40,6 @@ def resident_mib() -> float:
     with open("/proc/self/statm", encoding="ascii") as f:
         pages = int(f.read().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def parse_setting(item: str) -> tuple[str, bool | int | float]:
-    """``name=value`` with a value ``true``/``false``, an integer or a float."""
-    name, sep, text = item.partition("=")
-    if not sep or not name:
-        raise SystemExit(f"--set: expected name=value, got {item!r}")
-    if text.lower() in ("true", "false"):
-        return name, text.lower() == "true"
-    try:
-        return name, int(text)
-    except ValueError:
-        try:
-            return name, float(text)
-        except ValueError:
-            raise SystemExit(
-                f"--set {name}: expected true/false or a number, got {text!r}"
-            ) from None
 
 
 def main() -> None:
@@ -71,7 +55,11 @@ def main() -> None:
     parser.add_argument("--seq", type=Path, default=None)
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="K=V")
     args = parser.parse_args()
-    settings = [parse_setting(item) for item in args.settings]
+    try:  # unknown fields and bad values fail here, before any sequence is rendered
+        settings = settings_from_pairs(args.settings)
+        config_from_dict(settings)
+    except ValueError as e:
+        parser.error(str(e))
 
     with tempfile.TemporaryDirectory() as tmp:
         root = args.seq
@@ -89,15 +77,11 @@ def main() -> None:
         seq = Sequence(root)
         n = min(args.frames, len(seq))
         frontend = OracleFrontend(seq, seed=args.seed)
-        config = _core.Config(camera=seq.camera, mode=args.mode)
-        for name, value in settings:
-            if not hasattr(config, name):
-                raise SystemExit(f"--set: Config has no field {name!r}")
-            setattr(config, name, value)
+        config = config_from_dict(settings, base=_core.Config(camera=seq.camera, mode=args.mode))
         system = System(config)
         print(
             f"{root}: {n} frames {seq.image_size[0]}x{seq.image_size[1]}, mode {args.mode}, "
-            f"settings {dict(settings) or 'defaults'}"
+            f"settings {settings or 'defaults'}"
         )
         print(
             "| frames | step median (ms) | step p95 (ms) | RSS (MiB) | keyframes | points "

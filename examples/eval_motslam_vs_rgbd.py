@@ -10,8 +10,8 @@ Usage:
         [--seeds 0 1] [--frames 60] [--width 1242 --height 375] [--workdir DIR]
         [--set object_states=false ...]
 
-``--set`` changes a ``Config`` field of the motslam runs (``name=value``; dotted names reach the
-nested groups, e.g. ``sort.max_age=4``).
+``--set`` changes a ``Config`` field of the motslam runs (``name=value``, the value read as YAML;
+dotted names reach the nested groups, e.g. ``sort.max_age=4``).
 """
 
 from __future__ import annotations
@@ -21,40 +21,12 @@ import time
 from pathlib import Path
 
 from motslam import _core
+from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
 from motslam.eval import evaluate_trajectory
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
 from motslam.system import System
-
-
-def parse_value(text: str) -> bool | int | float | str:
-    """``true``/``false``, an integer, a float, or else the text (``mapping=thread``)."""
-    if text.lower() in ("true", "false"):
-        return text.lower() == "true"
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def configure(config: _core.Config, settings: list[str]) -> None:
-    """Applies ``name=value`` settings (dotted names for nested groups)."""
-    for item in settings:
-        name, _, value = item.partition("=")
-        target: object = config
-        *parents, leaf = name.split(".")
-        for p in parents:
-            target = getattr(target, p)
-        if not hasattr(target, leaf):
-            raise SystemExit(f"--set: Config has no field {name!r}")
-        setattr(target, leaf, parse_value(value))
-        if parents:  # nested groups are returned by value: write the group back
-            setattr(config, parents[0], getattr(config, parents[0]))
 
 
 def ape_percent(seq: Sequence, frontend: OracleFrontend, n: int, config: _core.Config) -> dict:
@@ -87,6 +59,11 @@ def main() -> None:
     parser.add_argument("--workdir", type=Path, default=Path("/tmp/motslam_eval_modes"))
     parser.add_argument("--set", dest="settings", nargs="*", default=[])
     args = parser.parse_args()
+    try:  # unknown fields and bad values fail here, before any sequence is rendered
+        settings = settings_from_pairs(args.settings)
+        config_from_dict(settings)
+    except ValueError as e:
+        parser.error(str(e))
 
     print(f"motslam settings: {args.settings or 'defaults'}; {args.frames} frames, oracle inputs")
     print()
@@ -108,8 +85,9 @@ def main() -> None:
             n = min(args.frames, len(seq))
             frontend = OracleFrontend(seq, seed=seed)
             base = ape_percent(seq, frontend, n, _core.Config(camera=seq.camera, mode="rgbd"))
-            config = _core.Config(camera=seq.camera, mode="motslam")
-            configure(config, args.settings)
+            config = config_from_dict(
+                settings, base=_core.Config(camera=seq.camera, mode="motslam")
+            )
             ours = ape_percent(seq, frontend, n, config)
             print(
                 f"| {scenario} | {seed} | {base['se3']:.2f} / {base['sim3']:.2f} "

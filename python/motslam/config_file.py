@@ -182,16 +182,27 @@ def _set(cfg: _core.Config, name: str, value: Any) -> None:
 def settings_from_pairs(pairs: Iterable[str]) -> dict[str, Any]:
     """``["FIELD=VALUE", ...]`` (a command line's ``--set``) as a dict for
     :func:`config_from_dict`, each VALUE read as YAML (``10``, ``0.3``, ``true``, ``thread``).
+    A dotted FIELD reaches into a group: ``sort.max_age=3`` gives ``{"sort": {"max_age": 3}}``.
 
     Raises:
-        ValueError: an item without ``=``, named.
+        ValueError: an item without ``=`` or with an empty name part, or a group also given a
+            plain value, named.
     """
     out: dict[str, Any] = {}
     for item in pairs:
         key, sep, value = item.partition("=")
-        if not sep or not key:
+        *groups, leaf = key.split(".")
+        if not sep or not all([*groups, leaf]):
             raise ValueError(f"--set: expected FIELD=VALUE, got {item!r}")
-        out[key] = yaml.safe_load(value)
+        target = out
+        for depth, group in enumerate(groups):
+            target = target.setdefault(group, {})
+            if not isinstance(target, dict):
+                name = ".".join(groups[: depth + 1])
+                raise ValueError(f"--set {item}: {name} is also given a plain value")
+        if isinstance(target.get(leaf), dict):
+            raise ValueError(f"--set {item}: {key} is a group, also given fields")
+        target[leaf] = yaml.safe_load(value)
     return out
 
 

@@ -180,3 +180,18 @@ def test_settings_from_pairs_reads_values_as_yaml() -> None:
     assert cfg.mapping == "thread"
     with pytest.raises(ValueError, match="expected FIELD=VALUE, got 'ba_threads'"):
         settings_from_pairs(["ba_threads"])
+
+
+def test_settings_from_pairs_reaches_into_groups_by_dotted_names() -> None:
+    settings = settings_from_pairs(["sort.max_age=3", "sort.min_hits=2", "orb.n_features=1000"])
+    assert settings == {"sort": {"max_age": 3, "min_hits": 2}, "orb": {"n_features": 1000}}
+    base = config_from_dict({"sort": {"iou_threshold": 0.4}})
+    cfg = config_from_dict(settings, base=base)
+    assert (cfg.sort.max_age, cfg.sort.min_hits, cfg.sort.iou_threshold) == (3, 2, 0.4)
+    assert cfg.n_features == 1000
+    with pytest.raises(ValueError, match="sort is also given a plain value"):
+        settings_from_pairs(["sort=1", "sort.max_age=3"])
+    with pytest.raises(ValueError, match="sort is a group, also given fields"):
+        settings_from_pairs(["sort.max_age=3", "sort=1"])
+    with pytest.raises(ValueError, match="expected FIELD=VALUE, got 'sort..max_age=3'"):
+        settings_from_pairs(["sort..max_age=3"])
