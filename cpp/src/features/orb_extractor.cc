@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <exception>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -279,6 +280,67 @@ std::vector<cv::Mat> OrbExtractor::build_pyramid(const cv::Mat& grey) const {
   return pyramid;
 }
 
+OrbFeatures OrbExtractor::extract_level(int level, const cv::Mat& img, const cv::Mat& mask,
+                                        const cv::Size& image_size) const {
+  // FAST runs on [min, max) with 3 px of its own border, so keypoints keep kEdgeThreshold
+  // pixels from every side of the level image.
+  const int min_x = kEdgeThreshold - 3, min_y = kEdgeThreshold - 3;
+  const int max_x = img.cols - kEdgeThreshold + 3, max_y = img.rows - kEdgeThreshold + 3;
+  const int width = max_x - min_x, height = max_y - min_y;
+  OrbFeatures out;
+  if (width < 7 || height < 7 || features_per_level_[level] == 0) return out;
+
+  const int n_cols = std::max(1, width / kCellSize), n_rows = std::max(1, height / kCellSize);
+  const int cell_w = (width + n_cols - 1) / n_cols, cell_h = (height + n_rows - 1) / n_rows;
+  const double scale = scale_factors_[level];
+
+  std::vector<cv::KeyPoint> candidates, found;
+  for (int i = 0; i < n_rows; ++i) {
+    const int y0 = min_y + i * cell_h;
+    if (y0 > max_y - 7) continue;
+    const int y1 = std::min(y0 + cell_h + 6, max_y);
+    for (int j = 0; j < n_cols; ++j) {
+      const int x0 = min_x + j * cell_w;
+      if (x0 > max_x - 7) continue;
+      const int x1 = std::min(x0 + cell_w + 6, max_x);
+      const cv::Mat cell = img(cv::Range(y0, y1), cv::Range(x0, x1));
+      found.clear();
+      cv::FAST(cell, found, config_.ini_fast, true);
+      if (found.empty() && config_.min_fast < config_.ini_fast) {
+        cv::FAST(cell, found, config_.min_fast, true);
+      }
+      for (cv::KeyPoint kp : found) {
+        kp.pt.x += static_cast<float>(x0);
+        kp.pt.y += static_cast<float>(y0);
+        if (!mask.empty()) {
+          const cv::Point2f p0 = level_to_image(kp.pt, img.size(), image_size);
+          const int u = std::clamp(static_cast<int>(std::lround(p0.x)), 0, mask.cols - 1);
+          const int v = std::clamp(static_cast<int>(std::lround(p0.y)), 0, mask.rows - 1);
+          if (mask.at<uchar>(v, u) == 0) continue;
+        }
+        candidates.push_back(kp);
+      }
+    }
+  }
+
+  std::vector<cv::KeyPoint> kps =
+      distribute_quadtree(candidates, static_cast<float>(min_x), static_cast<float>(max_x),
+                          static_cast<float>(min_y), static_cast<float>(max_y),
+                          features_per_level_[level]);
+  if (kps.empty()) return out;
+  for (cv::KeyPoint& kp : kps) {
+    kp.angle = intensity_centroid_angle(img, static_cast<int>(std::lround(kp.pt.x)),
+                                        static_cast<int>(std::lround(kp.pt.y)));
+    kp.octave = level;
+    kp.size = static_cast<float>(kPatchSize * scale);
+  }
+
+  out.descriptors = compute_orb_descriptors(img, kps);
+  for (cv::KeyPoint& kp : kps) kp.pt = level_to_image(kp.pt, img.size(), image_size);
+  out.keypoints = std::move(kps);
+  return out;
+}
+
 OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) const {
   require(!image.empty(), "image: expected a non-empty 8-bit image");
   require(image.type() == CV_8UC1 || image.type() == CV_8UC3,
@@ -293,73 +355,36 @@ OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) con
   }
   const std::vector<cv::Mat> pyramid = build_pyramid(grey);
 
-  OrbFeatures out;
-  std::vector<cv::Mat> level_descriptors;
-  for (int level = 0; level < config_.n_levels; ++level) {
-    const cv::Mat& img = pyramid[level];
-    // FAST runs on [min, max) with 3 px of its own border, so keypoints keep kEdgeThreshold
-    // pixels from every side of the level image.
-    const int min_x = kEdgeThreshold - 3, min_y = kEdgeThreshold - 3;
-    const int max_x = img.cols - kEdgeThreshold + 3, max_y = img.rows - kEdgeThreshold + 3;
-    const int width = max_x - min_x, height = max_y - min_y;
-    if (width < 7 || height < 7 || features_per_level_[level] == 0) continue;
-
-    const int n_cols = std::max(1, width / kCellSize), n_rows = std::max(1, height / kCellSize);
-    const int cell_w = (width + n_cols - 1) / n_cols, cell_h = (height + n_rows - 1) / n_rows;
-    const double scale = scale_factors_[level];
-
-    std::vector<cv::KeyPoint> candidates, found;
-    for (int i = 0; i < n_rows; ++i) {
-      const int y0 = min_y + i * cell_h;
-      if (y0 > max_y - 7) continue;
-      const int y1 = std::min(y0 + cell_h + 6, max_y);
-      for (int j = 0; j < n_cols; ++j) {
-        const int x0 = min_x + j * cell_w;
-        if (x0 > max_x - 7) continue;
-        const int x1 = std::min(x0 + cell_w + 6, max_x);
-        const cv::Mat cell = img(cv::Range(y0, y1), cv::Range(x0, x1));
-        found.clear();
-        cv::FAST(cell, found, config_.ini_fast, true);
-        if (found.empty() && config_.min_fast < config_.ini_fast) {
-          cv::FAST(cell, found, config_.min_fast, true);
-        }
-        for (cv::KeyPoint kp : found) {
-          kp.pt.x += static_cast<float>(x0);
-          kp.pt.y += static_cast<float>(y0);
-          if (!mask.empty()) {
-            const cv::Point2f p0 = level_to_image(kp.pt, img.size(), grey.size());
-            const int u = std::clamp(static_cast<int>(std::lround(p0.x)), 0, mask.cols - 1);
-            const int v = std::clamp(static_cast<int>(std::lround(p0.y)), 0, mask.rows - 1);
-            if (mask.at<uchar>(v, u) == 0) continue;
-          }
-          candidates.push_back(kp);
-        }
+  // The levels are independent: they run on OpenCV's threads (cv::setNumThreads), each into
+  // its own slot, and are joined in level order, so the output does not depend on the thread
+  // count or the schedule.
+  const int L = config_.n_levels;
+  std::vector<OrbFeatures> levels(L);
+  std::vector<std::exception_ptr> errors(L);
+  cv::parallel_for_(cv::Range(0, L), [&](const cv::Range& range) {
+    for (int l = range.start; l < range.end; ++l) {
+      try {
+        levels[l] = extract_level(l, pyramid[l], mask, grey.size());
+      } catch (...) {
+        errors[l] = std::current_exception();  // rethrown below with its own type
       }
     }
-
-    std::vector<cv::KeyPoint> kps =
-        distribute_quadtree(candidates, static_cast<float>(min_x), static_cast<float>(max_x),
-                            static_cast<float>(min_y), static_cast<float>(max_y),
-                            features_per_level_[level]);
-    if (kps.empty()) continue;
-    for (cv::KeyPoint& kp : kps) {
-      kp.angle = intensity_centroid_angle(img, static_cast<int>(std::lround(kp.pt.x)),
-                                          static_cast<int>(std::lround(kp.pt.y)));
-      kp.octave = level;
-      kp.size = static_cast<float>(kPatchSize * scale);
-    }
-
-    const cv::Mat desc = compute_orb_descriptors(img, kps);
-    for (cv::KeyPoint& kp : kps) {
-      kp.pt = level_to_image(kp.pt, img.size(), grey.size());
-      out.keypoints.push_back(kp);
-    }
-    level_descriptors.push_back(desc);
+  });
+  for (const std::exception_ptr& e : errors) {
+    if (e) std::rethrow_exception(e);
   }
-  if (level_descriptors.empty()) {
-    out.descriptors = cv::Mat(0, 32, CV_8UC1);
-  } else {
-    cv::vconcat(level_descriptors, out.descriptors);
+
+  OrbFeatures out;
+  std::size_t n = 0;
+  for (const OrbFeatures& f : levels) n += f.keypoints.size();
+  out.keypoints.reserve(n);
+  out.descriptors.create(static_cast<int>(n), 32, CV_8UC1);
+  int row = 0;
+  for (const OrbFeatures& f : levels) {
+    if (f.keypoints.empty()) continue;
+    out.keypoints.insert(out.keypoints.end(), f.keypoints.begin(), f.keypoints.end());
+    f.descriptors.copyTo(out.descriptors.rowRange(row, row + f.descriptors.rows));
+    row += f.descriptors.rows;
   }
   return out;
 }

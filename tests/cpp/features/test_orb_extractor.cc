@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -404,6 +405,32 @@ TEST(OrbExtractor, InitialisationRecipeMatchesAShiftedFrame) {
     correct += std::hypot(d.x - 6.f, d.y + 4.f) < 1.0;
   }
   EXPECT_GT(static_cast<double>(correct) / m.size(), 0.95);  // measured 0.99
+}
+
+TEST(OrbExtractor, OutputDoesNotDependOnOpenCvsThreadCount) {
+  // The levels run on OpenCV's threads; sequential, one, two and four threads give the same
+  // keypoints, attributes and descriptors, in the same order.
+  const int before = cv::getNumThreads();
+  const OrbExtractor orb;
+  const cv::Mat img = textured_image(1242, 375, 23);
+  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(255));
+  mask(cv::Rect(300, 100, 400, 150)).setTo(0);
+  cv::setNumThreads(1);
+  const OrbFeatures ref = orb.extract(img, mask);
+  ASSERT_GT(ref.keypoints.size(), 1800u);
+  for (int threads : {0, 2, 4}) {
+    cv::setNumThreads(threads);
+    const OrbFeatures f = orb.extract(img, mask);
+    ASSERT_EQ(f.keypoints.size(), ref.keypoints.size()) << threads;
+    for (size_t i = 0; i < f.keypoints.size(); ++i) {
+      ASSERT_EQ(f.keypoints[i].pt, ref.keypoints[i].pt) << threads << " " << i;
+      ASSERT_EQ(f.keypoints[i].octave, ref.keypoints[i].octave);
+      ASSERT_EQ(f.keypoints[i].angle, ref.keypoints[i].angle);
+      ASSERT_EQ(f.keypoints[i].response, ref.keypoints[i].response);
+    }
+    EXPECT_EQ(cv::norm(f.descriptors, ref.descriptors, cv::NORM_L1), 0.0) << threads;
+  }
+  cv::setNumThreads(before);
 }
 
 TEST(OrbExtractor, QuadtreeKeepsTheStrongestPerNodeAndSpreads) {

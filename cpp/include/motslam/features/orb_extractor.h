@@ -82,6 +82,11 @@ class OrbExtractor {
   const std::vector<int>& features_per_level() const { return features_per_level_; }
 
  private:
+  /// The keypoints (in level-0 pixels) and descriptors of pyramid level `level` (image `img`)
+  /// of an image of size `image_size`.
+  OrbFeatures extract_level(int level, const cv::Mat& img, const cv::Mat& mask,
+                            const cv::Size& image_size) const;
+
   OrbConfig config_;
   std::vector<double> scale_factors_, inv_scale_factors_, level_sigma2_, inv_level_sigma2_;
   std::vector<int> features_per_level_;
