@@ -1,15 +1,18 @@
 #include "motslam/features/orb_extractor.h"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <exception>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 namespace motslam {
 
@@ -355,21 +358,27 @@ OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) con
   }
   const std::vector<cv::Mat> pyramid = build_pyramid(grey);
 
-  // The levels are independent: they run on OpenCV's threads (cv::setNumThreads), each into
-  // its own slot, and are joined in level order, so the output does not depend on the thread
-  // count or the schedule.
+  // The levels are independent: this thread and up to cv::getNumThreads() - 1 helpers take
+  // them in turn, each into its own slot, joined in level order, so the output does not depend
+  // on the thread count or the schedule. Plain std::threads rather than cv::parallel_for_:
+  // ThreadSanitizer (scripts/tsan.sh) cannot see the synchronisation inside OpenCV's pool.
   const int L = config_.n_levels;
   std::vector<OrbFeatures> levels(L);
   std::vector<std::exception_ptr> errors(L);
-  cv::parallel_for_(cv::Range(0, L), [&](const cv::Range& range) {
-    for (int l = range.start; l < range.end; ++l) {
+  std::atomic<int> next_level{0};
+  const auto work = [&] {
+    for (int l = next_level++; l < L; l = next_level++) {
       try {
         levels[l] = extract_level(l, pyramid[l], mask, grey.size());
       } catch (...) {
         errors[l] = std::current_exception();  // rethrown below with its own type
       }
     }
-  });
+  };
+  std::vector<std::thread> helpers;
+  for (int k = 1; k < std::min(cv::getNumThreads(), L); ++k) helpers.emplace_back(work);
+  work();
+  for (std::thread& t : helpers) t.join();
   for (const std::exception_ptr& e : errors) {
     if (e) std::rethrow_exception(e);
   }
