@@ -319,8 +319,9 @@ void BindSystem(py::module_& m) {
   });
   m.def(
       "set_num_threads", [](int n) { cv::setNumThreads(n); }, py::arg("n"),
-      "Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own "
-      "work and Ceres run single-threaded, so results do not depend on it.");
+      "Threads of the engine's OpenCV and of its ORB extraction, which spreads the pyramid "
+      "levels over up to n threads (cv::setNumThreads; 0 = sequential). The rest of the "
+      "engine's work and Ceres run single-threaded, and results do not depend on it.");
   m.def(
       "get_num_threads", []() { return cv::getNumThreads(); },
       "Threads of the engine's OpenCV (cv::getNumThreads).");

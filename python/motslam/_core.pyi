@@ -1717,7 +1717,7 @@ def project_box3d(
 
 def set_num_threads(n: typing.SupportsInt | typing.SupportsIndex) -> None:
     """
-    Threads of the engine's OpenCV (cv::setNumThreads; 0 = sequential). The engine's own work and Ceres run single-threaded, so results do not depend on it.
+    Threads of the engine's OpenCV and of its ORB extraction, which spreads the pyramid levels over up to n threads (cv::setNumThreads; 0 = sequential). The rest of the engine's work and Ceres run single-threaded, and results do not depend on it.
     """
 
 def world_box(box_c: typing.Any, T_wc: SE3) -> numpy.typing.NDArray[numpy.float64]:
