@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <string>
@@ -136,12 +137,26 @@ cv::Mat instance_map(py::handle obj, int n) {
     cv::Mat out(h, w, CV_32SC1, cv::Scalar(0));
     // The converted array must outlive its view (a temporary would be freed at the ';').
     const auto mask_array = py::array_t<bool, py::array::c_style>::ensure(a);
-    auto m = mask_array.unchecked<3>();
-    // The earlier (higher-score) detection keeps an overlapped pixel.
-    for (int k = n - 1; k >= 0; --k)
-      for (int v = 0; v < h; ++v)
-        for (int u = 0; u < w; ++u)
-          if (m(k, v, u)) out.at<std::int32_t>(v, u) = k + 1;
+    const auto* planes = reinterpret_cast<const std::uint8_t*>(mask_array.data());
+    const std::size_t plane = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+    std::int32_t* ids = out.ptr<std::int32_t>();  // a new Mat is continuous
+    // The earlier (higher-score) detection keeps an overlapped pixel. A mask covers a small
+    // part of the image, so its plane is read 8 bytes at a time and zero words are skipped.
+    for (int k = n - 1; k >= 0; --k) {
+      const std::uint8_t* p = planes + static_cast<std::size_t>(k) * plane;
+      std::size_t i = 0;
+      for (; i + 8 <= plane; i += 8) {
+        std::uint64_t word;
+        std::memcpy(&word, p + i, sizeof word);
+        if (word == 0) continue;
+        for (std::size_t j = i; j < i + 8; ++j) {
+          if (p[j]) ids[j] = k + 1;
+        }
+      }
+      for (; i < plane; ++i) {
+        if (p[i]) ids[i] = k + 1;
+      }
+    }
     return out;
   }
   if (a.ndim() == 2 && (a.dtype().kind() == 'i' || a.dtype().kind() == 'u')) {
