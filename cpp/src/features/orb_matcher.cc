@@ -80,15 +80,29 @@ KeypointGrid::KeypointGrid(const std::vector<cv::KeyPoint>& keypoints, int width
   require(cols >= 1 && rows >= 1, "KeypointGrid: expected cols, rows >= 1");
   cell_w_ = static_cast<double>(width) / cols;
   cell_h_ = static_cast<double>(height) / rows;
-  cells_.resize(static_cast<size_t>(cols) * rows);
-  points_.reserve(keypoints.size());
-  octaves_.reserve(keypoints.size());
-  for (size_t i = 0; i < keypoints.size(); ++i) {
+  const std::size_t n = keypoints.size(), n_cells = static_cast<std::size_t>(cols) * rows;
+  points_.reserve(n);
+  octaves_.reserve(n);
+  std::vector<int> cell_of(n);
+  cell_start_.assign(n_cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector2d p(keypoints[i].pt.x, keypoints[i].pt.y);
     points_.push_back(p);
     octaves_.push_back(keypoints[i].octave);
-    cells_[static_cast<size_t>(cell_row(p.y())) * cols_ + cell_col(p.x())].push_back(
-        static_cast<int>(i));
+    cell_of[i] = cell_row(p.y()) * cols_ + cell_col(p.x());
+    ++cell_start_[static_cast<std::size_t>(cell_of[i]) + 1];
+  }
+  for (std::size_t k = 0; k < n_cells; ++k) cell_start_[k + 1] += cell_start_[k];
+  // A counting sort by cell; within a cell the keypoints keep increasing index.
+  std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
+  cell_items_.resize(n);
+  cell_points_.resize(n);
+  cell_octaves_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int slot = fill[static_cast<std::size_t>(cell_of[i])]++;
+    cell_items_[slot] = static_cast<int>(i);
+    cell_points_[slot] = points_[i];
+    cell_octaves_[slot] = octaves_[i];
   }
 }
 
@@ -116,11 +130,12 @@ std::vector<int> KeypointGrid::in_radius(double u, double v, double radius, int 
   const double r2 = radius * radius;
   for (int r = r0; r <= r1; ++r) {
     for (int c = c0; c <= c1; ++c) {
-      for (int i : cells_[static_cast<size_t>(r) * cols_ + c]) {
-        if (min_octave >= 0 && octaves_[i] < min_octave) continue;
-        if (max_octave >= 0 && octaves_[i] > max_octave) continue;
-        const double du = points_[i].x() - u, dv = points_[i].y() - v;
-        if (du * du + dv * dv <= r2) out.push_back(i);
+      const std::size_t cell = static_cast<std::size_t>(r) * cols_ + c;
+      for (int s = cell_start_[cell]; s < cell_start_[cell + 1]; ++s) {
+        if (min_octave >= 0 && cell_octaves_[s] < min_octave) continue;
+        if (max_octave >= 0 && cell_octaves_[s] > max_octave) continue;
+        const double du = cell_points_[s].x() - u, dv = cell_points_[s].y() - v;
+        if (du * du + dv * dv <= r2) out.push_back(cell_items_[s]);
       }
     }
   }

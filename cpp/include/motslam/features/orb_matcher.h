@@ -74,7 +74,14 @@ class KeypointGrid {
   double cell_w_, cell_h_;
   std::vector<Eigen::Vector2d> points_;
   std::vector<int> octaves_;
-  std::vector<std::vector<int>> cells_;  // row-major, cols_ * rows_
+  // The cells in compressed rows (one allocation, not one per cell): cell k, row-major, holds
+  // the keypoints cell_items_[cell_start_[k] .. cell_start_[k + 1]), in increasing index, and
+  // cell_points_ / cell_octaves_ repeat their positions and octaves in that order, so that a
+  // query reads memory in sequence.
+  std::vector<int> cell_start_;
+  std::vector<int> cell_items_;
+  std::vector<Eigen::Vector2d> cell_points_;
+  std::vector<int> cell_octaves_;
 };
 
 /// A predicted position of a query descriptor (a map point projected into the frame).
