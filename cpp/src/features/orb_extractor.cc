@@ -12,6 +12,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 
 namespace motslam {
@@ -375,8 +376,17 @@ OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) con
       }
     }
   };
+  const int n_helpers = std::max(0, std::min(cv::getNumThreads(), L) - 1);
   std::vector<std::thread> helpers;
-  for (int k = 1; k < std::min(cv::getNumThreads(), L); ++k) helpers.emplace_back(work);
+  helpers.reserve(static_cast<std::size_t>(n_helpers));
+  for (int k = 0; k < n_helpers; ++k) {
+    // A thread the system refuses is no error: the threads already started take its levels.
+    try {
+      helpers.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;
+    }
+  }
   work();
   for (std::thread& t : helpers) t.join();
   for (const std::exception_ptr& e : errors) {
