@@ -11,7 +11,9 @@ frame by frame in ``motslam`` mode with the default :class:`motslam.Config` and 
 fields (``--set min_detection_score=0.8``). Printed, pooled over every run: the paper's CLEAR MOT
 (motmetrics after TrackEval's KITTI preprocessing; 2D IoU 0.5, 3D IoU 0.25), the KITTI rules as
 AB3DMOT's evaluator counts them (:mod:`motslam.eval.kitti_mot`), and
-:func:`motslam.eval.miss_breakdown.miss_breakdown` of the 2D misses. The reported rows are the
+:func:`motslam.eval.miss_breakdown.miss_breakdown` of the 2D misses, and
+:func:`motslam.eval.box3d_breakdown.box3d_breakdown` of the 3D boxes of the 2D-matched rows (by
+pose source and range, beside the raw detections). The reported rows are the
 confirmed tracks, as ``motslam run`` writes them; the engine runs with
 ``report_tentative_objects`` on only so that the breakdown sees the tentative tracks.
 """
@@ -24,9 +26,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence, TrackingLabels
+from motslam.eval.box3d_breakdown import Box3dBreakdown, ReportedBoxes, box3d_breakdown
 from motslam.eval.kitti_mot import KittiMot
 from motslam.eval.miss_breakdown import FrameTrace, MissBreakdown, miss_breakdown
 from motslam.eval.tracking import clear_mot_sequences
@@ -34,7 +38,7 @@ from motslam.frontends import OracleFrontend
 from motslam.labels import CLASS_IDS
 from motslam.sim import generate
 from motslam.system import Config, System
-from motslam.tracks import TrackLog
+from motslam.tracks import TrackLog, object_box3d
 
 
 def run_one(seq_dir: Path, seed: int, overrides: dict[str, Any]) -> tuple[TrackingLabels, dict]:
@@ -46,6 +50,7 @@ def run_one(seq_dir: Path, seed: int, overrides: dict[str, Any]) -> tuple[Tracki
     system = System(config)
     log = TrackLog()
     traces: dict[int, FrameTrace] = {}
+    boxes3d: dict[int, ReportedBoxes] = {}
     for i in range(len(frontend)):
         frame = frontend[i]
         result = system.step(frame)
@@ -60,7 +65,28 @@ def run_one(seq_dir: Path, seed: int, overrides: dict[str, Any]) -> tuple[Tracki
             object_confirmed=[bool(o.confirmed) for o in result.objects],
             reported=np.asarray([o.box for o in confirmed], np.float64).reshape(-1, 4),
         )
-    return log.labels(), {"traces": traces, "min_score": config.min_detection_score}
+        cars = [o for o in confirmed if o.label == CLASS_IDS["Car"]]
+        raw = np.asarray(d.boxes3d, np.float64).reshape(-1, 7)
+        none = np.full(7, np.nan)
+        boxes3d[i] = ReportedBoxes(
+            boxes=np.asarray([o.box for o in cars], np.float64).reshape(-1, 4),
+            boxes3d=np.asarray([_box3d_or_nan(o, result.T_wc) for o in cars], np.float64).reshape(
+                -1, 7
+            ),
+            raw3d=np.asarray(
+                [raw[o.detection_index] if o.detection_index >= 0 else none for o in cars],
+                np.float64,
+            ).reshape(-1, 7),
+            sources=[str(o.pose_source) for o in cars],
+        )
+    info = {"traces": traces, "boxes3d": boxes3d, "min_score": config.min_detection_score}
+    return log.labels(), info
+
+
+def _box3d_or_nan(obj: Any, T_wc: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """The object's reported KITTI box in the frame's camera, NaN when it has none."""
+    box = object_box3d(obj, T_wc)
+    return np.full(7, np.nan) if box is None else box
 
 
 def main() -> None:
@@ -77,6 +103,7 @@ def main() -> None:
         p.error(str(err))
     pairs: dict[str, tuple[TrackingLabels, TrackingLabels]] = {}
     breakdown = MissBreakdown()
+    breakdown3d = Box3dBreakdown()
     start = time.perf_counter()
     for scenario in args.scenarios:
         for seed in args.seeds:
@@ -91,6 +118,7 @@ def main() -> None:
             breakdown.add(
                 miss_breakdown(gt, info["traces"], CLASS_IDS["Car"], min_score=info["min_score"])
             )
+            breakdown3d.add(box3d_breakdown(gt, info["boxes3d"]))
             print(f"{name}: {len(hyp)} rows ({time.perf_counter() - start:.0f} s)", flush=True)
     print(f"\n{len(pairs)} runs, {args.frames} frames each, --set {' '.join(args.set) or '(none)'}")
     print("\n| metric (Car, pooled) | MOTA 2D | MOTA 3D | FP 2D | FN 2D | FP 3D | FN 3D | IDS 2D |")
@@ -109,6 +137,8 @@ def main() -> None:
     )
     print("\n2D misses by cause (miss_breakdown, IoU 0.5):\n")
     print(breakdown.table())
+    print("\n3D boxes of the 2D-matched rows (box3d_breakdown, 3D IoU 0.25):\n")
+    print(breakdown3d.table())
 
 
 if __name__ == "__main__":
