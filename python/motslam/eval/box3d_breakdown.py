@@ -22,10 +22,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
 from motslam.eval.iou import iou_2d, iou_3d
-from motslam.eval.tracking import MAX_OCCLUSION, MAX_TRUNCATION
+from motslam.eval.miss_breakdown import counted_ground_truth, matched_pairs
 
 if TYPE_CHECKING:
     from motslam.data import TrackingLabels
@@ -121,20 +120,12 @@ def box3d_breakdown(
     """The rows of ``class_name`` in ``frames`` (default: every frame of ``reported``), as the
     module docstring says. ``reported`` holds that class's rows only."""
     out = Box3dBreakdown()
-    gt_frames = np.asarray(gt.frame)
     for f in sorted(reported) if frames is None else frames:
         r = reported[f]
-        g = gt.select((gt_frames == f) & (gt.type == class_name) & (gt.track_id >= 0))
-        counted = (np.asarray(g.occluded) <= MAX_OCCLUSION) & (
-            np.asarray(g.truncated) <= MAX_TRUNCATION
-        )
-        iou = iou_2d(g.bbox, r.boxes)
-        if iou.size == 0:
-            continue
-        rows, cols = linear_sum_assignment(-np.where(iou >= iou_2d_threshold, iou, 0.0))
+        g, counted = counted_ground_truth(gt, f, class_name)
         g3 = np.column_stack([g.location, g.dims, g.ry]).astype(np.float64)
-        for k, j in zip(rows, cols, strict=True):
-            if not counted[k] or iou[k, j] < iou_2d_threshold:
+        for k, j in matched_pairs(iou_2d(g.bbox, r.boxes), iou_2d_threshold):
+            if not counted[k]:
                 continue
             truth = g3[k]
             out.sources.append(r.sources[j])

@@ -112,13 +112,31 @@ def _bucket(height: float) -> str:
     return names[-1]
 
 
+def matched_pairs(iou: FloatArray, thr: float) -> list[tuple[int, int]]:
+    """The (ground truth, row) pairs of the Hungarian matching on ``iou`` (G, R) with the
+    pairs under ``thr`` forbidden."""
+    if iou.size == 0:
+        return []
+    rows, cols = linear_sum_assignment(-np.where(iou >= thr, iou, 0.0))
+    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if iou[r, c] >= thr]
+
+
+def counted_ground_truth(
+    gt: TrackingLabels, frame: int, class_name: str
+) -> tuple[TrackingLabels, npt.NDArray[np.bool_]]:
+    """The ground truth of ``class_name`` in ``frame`` and which of it the KITTI rules count
+    (occluded at most MAX_OCCLUSION, truncated at most MAX_TRUNCATION)."""
+    g = gt.select((np.asarray(gt.frame) == frame) & (gt.type == class_name) & (gt.track_id >= 0))
+    counted = (np.asarray(g.occluded) <= MAX_OCCLUSION) & (
+        np.asarray(g.truncated) <= MAX_TRUNCATION
+    )
+    return g, counted
+
+
 def _matched(iou: FloatArray, thr: float) -> npt.NDArray[np.bool_]:
     out = np.zeros(iou.shape[0], bool)
-    if iou.size == 0:
-        return out
-    rows, cols = linear_sum_assignment(-np.where(iou >= thr, iou, 0.0))
-    for r, c in zip(rows, cols, strict=True):
-        out[r] |= iou[r, c] >= thr
+    for r, _ in matched_pairs(iou, thr):
+        out[r] = True
     return out
 
 
@@ -134,13 +152,9 @@ def miss_breakdown(
     """Count the misses of ``class_name`` (KITTI class id ``class_id``) in ``frames``
     (default: every traced frame) by cause, as the module docstring says."""
     out = MissBreakdown()
-    gt_frames = np.asarray(gt.frame)
     for f in sorted(traces) if frames is None else frames:
         t = traces[f]
-        g = gt.select((gt_frames == f) & (gt.type == class_name) & (gt.track_id >= 0))
-        counted = (np.asarray(g.occluded) <= MAX_OCCLUSION) & (
-            np.asarray(g.truncated) <= MAX_TRUNCATION
-        )
+        g, counted = counted_ground_truth(gt, f, class_name)
         matched = _matched(iou_2d(g.bbox, t.reported), iou_threshold)
         det_iou = iou_2d(g.bbox, t.boxes)
         for k in np.flatnonzero(counted):
