@@ -4,6 +4,7 @@ Usage:
     .venv/bin/python benchmarks/bench_realtime.py [--urban-frames 120] [--seed 0]
         [--replay DIR | --kitti-root ../shared/data/kitti_tracking_train --kitti-seq 0005]
         [--replay-frames 150] [--mode motslam] [--mapping inline thread] [--cv-threads 1]
+        [--pace-fps 10]
 
 Inputs, at the size they are rendered (KITTI's 1242x375 by default): the synthetic ``urban``
 scenario with the oracle front-end, and a replay of a real KITTI tracking sequence with the
@@ -19,6 +20,12 @@ that made no keyframe; mapping per keyframe (local mapping with the local BA and
 ``StepResult.timings['mapping']`` inline, the mapping thread's own wall time per keyframe with
 ``thread``, where the step only hands the keyframe over); and the median milliseconds of each
 stage. With ``thread`` the wall time of the whole run includes waiting for the mapper to finish.
+
+``--pace-fps F`` feeds the frames at F per second, as a camera would (ORB-SLAM3's examples sleep
+the same way): each frame waits until its slot after the previous one's ORB timing and step.
+Without it the frames come as fast as the step returns, faster than the camera rate, and a
+mapping thread that cannot keep up skips or cuts its BAs. So each run also prints its camera APE
+against ``poses.txt`` (the RMSE, SE(3) aligned; the BA's corrections included).
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 
 from motslam import _core
 from motslam.data import Sequence
+from motslam.eval.trajectory import evaluate_trajectory
 from motslam.frame import FrameInput
 from motslam.frontends import OracleFrontend, PrecomputedFrontend
 from motslam.sim import generate
@@ -42,8 +50,16 @@ from motslam.step_timings import STAGES, StepTimingLog
 from motslam.system import System
 
 
-def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mapping: str) -> None:
-    """Step every input after timing OpenCV's ORB on its image; print the ratios."""
+def measure(
+    name: str,
+    seq: Sequence,
+    inputs: list[FrameInput],
+    mode: str,
+    mapping: str,
+    pace_fps: float = 0.0,
+) -> None:
+    """Step every input after timing OpenCV's ORB on its image (at ``pace_fps`` frames per
+    second when positive); print the ratios and the camera APE."""
     orb = cv2.ORB_create(nfeatures=2000)
     system = System(_core.Config(camera=seq.camera, mode=mode, mapping=mapping))
     run_start = time.perf_counter()
@@ -51,6 +67,7 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mappi
     orb_ms: list[float] = []
     step_ms: list[float] = []
     for i, frame in enumerate(inputs):
+        slot_start = time.perf_counter()
         grey = cv2.cvtColor(np.ascontiguousarray(frame.image), cv2.COLOR_RGB2GRAY)
         t0 = time.perf_counter()
         orb.detectAndCompute(grey, None)
@@ -59,8 +76,11 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mappi
         result = system.step(frame)
         step_ms.append(1e3 * (time.perf_counter() - t0))
         log.add(i, result)
+        if pace_fps > 0:
+            time.sleep(max(0.0, 1.0 / pace_fps - (time.perf_counter() - slot_start)))
     _ = system.num_keyframes  # waits for the mapping thread to go idle
     run_s = time.perf_counter() - run_start
+    ape = camera_ape(system, seq, len(inputs))
     floor = float(np.median(orb_ms))
     steps = np.asarray(step_ms)
     keyframe = np.asarray([r["keyframe"] for r in log.rows])
@@ -70,10 +90,13 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mappi
     else:
         per_keyframe = log.column("mapping", keyframes=True)
     w, h = seq.image_size
+    pace = f"at {pace_fps:g} frames/s" if pace_fps > 0 else "as fast as they run"
     print(
-        f"\n## {name}: {len(inputs)} frames at {w}x{h}, {mode} mode, mapping {mapping}, "
+        f"\n## {name}: {len(inputs)} frames at {w}x{h} {pace}, {mode} mode, mapping {mapping}, "
         f"{keyframe.sum()} keyframes"
     )
+    if ape is not None:
+        print(f"camera APE (SE(3) RMSE): {ape:.3f} m")
     if mapping == "thread":
         print(
             f"mapping thread: {thread['keyframes']} keyframes, {thread['aborted_bas']} BAs "
@@ -102,6 +125,16 @@ def measure(name: str, seq: Sequence, inputs: list[FrameInput], mode: str, mappi
     )
 
 
+def camera_ape(system: System, seq: Sequence, frames: int) -> float | None:
+    """The run's camera APE RMSE (m, SE(3) aligned) against ``poses.txt``, or None without it."""
+    gt = seq.poses
+    if gt is None:
+        return None
+    times, poses = system.trajectory()
+    ev = evaluate_trajectory(times, poses, seq.times[:frames], gt[:frames])
+    return float(ev["se3"]["ape_m"]["rmse"])
+
+
 def main() -> None:
     """Entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -123,6 +156,12 @@ def main() -> None:
     )
     parser.add_argument(
         "--cv-threads", type=int, default=1, help="OpenCV's threads (1: as the engine's ORB)"
+    )
+    parser.add_argument(
+        "--pace-fps",
+        type=float,
+        default=0.0,
+        help="feed the frames at this rate, as a camera (KITTI: 10); 0: as fast as they run",
     )
     args = parser.parse_args()
     cv2.setNumThreads(args.cv_threads)
@@ -146,7 +185,14 @@ def main() -> None:
             frontend = OracleFrontend(seq, seed=args.seed)
             inputs = [frontend[i] for i in range(len(seq))]
             for mapping in args.mapping:
-                measure(f"urban seed {args.seed}, oracle", seq, inputs, args.mode, mapping)
+                measure(
+                    f"urban seed {args.seed}, oracle",
+                    seq,
+                    inputs,
+                    args.mode,
+                    mapping,
+                    args.pace_fps,
+                )
         replay = args.replay
         if replay is None and args.kitti_root is not None:
             replay = generate(
@@ -162,7 +208,14 @@ def main() -> None:
             n = min(args.replay_frames, len(seq))
             inputs = [frontend[i] for i in range(n)]
             for mapping in args.mapping:
-                measure(f"replay {Path(replay).name}, precomputed", seq, inputs, args.mode, mapping)
+                measure(
+                    f"replay {Path(replay).name}, precomputed",
+                    seq,
+                    inputs,
+                    args.mode,
+                    mapping,
+                    args.pace_fps,
+                )
 
 
 if __name__ == "__main__":

@@ -379,9 +379,10 @@ def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--mapping",
         choices=("inline", "thread"),
         default=None,
-        help=f"where a keyframe's local mapping runs: thread (its own thread, as ORB-SLAM3: a "
-        f"step never waits for a local BA) or inline (inside the step: deterministic); "
-        f"default: the --config file's mapping, else {RUN_MAPPING}",
+        help="where a keyframe's local mapping runs: inline (inside the step: deterministic, and "
+        "every BA runs in full) or thread (its own thread, as ORB-SLAM3: a step never waits for "
+        "a local BA, but frames read faster than the camera rate leave BAs skipped or cut "
+        "short, and a worse trajectory); default: the --config file's mapping, else inline",
     )
     p.add_argument(
         "--config",
@@ -438,14 +439,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         config = load_config(args.config)
         if mode is None and _file_sets(args.config, "mode"):
             mode = config.mode
-    mapping = args.mapping
-    if mapping is None and not (args.config is not None and _file_sets(args.config, "mapping")):
-        mapping = RUN_MAPPING
-    if mapping is not None:
+    if args.mapping is not None:
         from motslam import _core
 
         config = _core.Config() if config is None else config
-        config.mapping = mapping
+        config.mapping = args.mapping
     options: dict[str, object] = {}
     if args.detections is not None or args.masks is not None:
         options.update(
@@ -581,11 +579,6 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     where = args.report or result.out
     print(f"wrote {where / 'report.md'} and {where / 'report.html'}")
     return 1 if result.count("failed") or result.count("skipped") else 0
-
-
-#: ``motslam run``'s mapping when neither ``--mapping`` nor the settings file says
-#: (docs/experiments.md, "Mapping on its own thread"); the engine's Config keeps "inline".
-RUN_MAPPING = "thread"
 
 
 def _file_sets(path: Path, key: str) -> bool:

@@ -56,21 +56,21 @@ def test_run_with_a_config_file(seq_dir: Path, tmp_path: Path, capsys) -> None: 
     )
 
 
-def test_mapping_thread_by_default_and_as_asked(seq_dir: Path, tmp_path: Path) -> None:
-    """``motslam run`` maps on its own thread unless --mapping or the settings file says."""
+def test_mapping_inline_by_default_and_thread_as_asked(seq_dir: Path, tmp_path: Path) -> None:
+    """``motslam run`` maps inline unless --mapping or the settings file says otherwise."""
     runs = {"default": [], "inline": ["--mapping", "inline"], "thread": ["--mapping", "thread"]}
     for name, extra in runs.items():
         out = tmp_path / name
         args = ["run", str(seq_dir), "--out", str(out), "--quiet", "--end", "6", *extra]
         assert main(args) == 0
-        expected = "inline" if name == "inline" else "thread"
+        expected = "thread" if name == "thread" else "inline"
         assert load_config(out / "config.yaml").mapping == expected, name
         assert len(read_tum_trajectory(out / "trajectory.txt")[0]) == 6
     cfg = tmp_path / "cfg.yaml"
-    cfg.write_text("mapping: inline\n")
+    cfg.write_text("mapping: thread\n")
     out = tmp_path / "file"
     assert main(["run", str(seq_dir), "--out", str(out), "--config", str(cfg), "--quiet"]) == 0
-    assert load_config(out / "config.yaml").mapping == "inline"
+    assert load_config(out / "config.yaml").mapping == "thread"
 
 
 def test_bad_config_file_is_an_error(seq_dir: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
