@@ -193,6 +193,9 @@ struct Config {
   /// docs/experiments.md, "Keyframe and BA cost").
   int ba_iterations_robust = 10;
   int ba_iterations_refine = 0;
+  /// Ceres' function_tolerance in the local BA: a round stops once an iteration lowers the
+  /// cost by less than this fraction (Ceres' default 1e-6).
+  double ba_function_tolerance = 1e-6;
   int ba_threads = 1;
   double cull_found_ratio = 0.25;
   int cull_min_observations = 2;
@@ -551,6 +554,9 @@ void visit_config_fields(V&& v) {
   v(f("ba_iterations_refine", &C::ba_iterations_refine, R::at_least(0),
       "Iterations of a second round, without outliers or robust loss (0, as ORB-SLAM3: "
       "none; ORB-SLAM2: 10)."));
+  v(f("ba_function_tolerance", &C::ba_function_tolerance, R::above(0.0, "a fraction of the cost"),
+      "The local BA's rounds stop once an iteration lowers the cost by less than this "
+      "fraction (Ceres' function_tolerance)."));
   v(f("ba_threads", &C::ba_threads, R::at_least(1),
       "Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other "
       "core)."));

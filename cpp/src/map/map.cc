@@ -81,18 +81,27 @@ void Map::reset() {
 void Map::update_point(MapPoint& mp) const {
   if (mp.bad() || mp.observations().empty()) return;
   std::vector<cv::Mat> rows;
-  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   for (const auto& [kf_id, index] : mp.observations()) {
-    const auto kf = keyframe(kf_id);
-    if (!kf) continue;
-    rows.push_back(kf->frame().descriptor(index));
-    normal += (mp.p_w() - kf->frame().centre()).normalized();
+    if (const auto kf = keyframe(kf_id)) rows.push_back(kf->frame().descriptor(index));
   }
   if (rows.empty()) return;
   cv::Mat all;
   cv::vconcat(rows, all);
   mp.set_descriptor(all.row(most_distinctive_descriptor(all)));
+  update_view(mp);
+}
 
+void Map::update_view(MapPoint& mp) const {
+  if (mp.bad() || mp.observations().empty()) return;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  bool any = false;
+  for (const auto& [kf_id, index] : mp.observations()) {
+    const auto kf = keyframe(kf_id);
+    if (!kf) continue;
+    normal += (mp.p_w() - kf->frame().centre()).normalized();
+    any = true;
+  }
+  if (!any) return;
   auto ref = keyframe(mp.reference_keyframe_id());
   if (!ref || !mp.observed_by(ref->id())) {
     ref = keyframe(mp.observations().begin()->first);

@@ -248,6 +248,7 @@ bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort)
   options.linear_solver_type = ceres::DENSE_SCHUR;
   options.linear_solver_ordering = ordering;
   options.max_num_iterations = iterations;
+  options.function_tolerance = config_.ba_function_tolerance;
   options.num_threads = config_.ba_threads;
   options.logging_type = ceres::SILENT;
   options.minimizer_progress_to_stdout = false;
@@ -314,9 +315,8 @@ void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* s
       ++result.outliers;
     }
   }
-  for (const auto& [pid, mp] : points_) {
-    if (!mp->bad()) map_.update_point(*mp);
-  }
+  // erase_observation refreshed the descriptors of the points it touched; the others' stay.
+  for (const auto& [pid, mp] : points_) map_.update_view(*mp);
   result.solved = true;
   if (fg_) {
     fg_->finish();

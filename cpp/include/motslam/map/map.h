@@ -50,6 +50,9 @@ class Map {
   /// Recomputes the representative descriptor, normal and distance range of `mp` from its
   /// observations (ORB-SLAM's ComputeDistinctiveDescriptors and UpdateNormalAndDepth).
   void update_point(MapPoint& mp) const;
+  /// The normal and distance range alone (UpdateNormalAndDepth): for a point that moved while
+  /// its observations, and so its descriptor, stayed.
+  void update_view(MapPoint& mp) const;
   /// Recounts the points `kf` shares with every other keyframe and updates both sides' edges.
   void update_covisibility(KeyFrame& kf);
 
