@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -140,8 +141,14 @@ def config_to_dict(cfg: _core.Config) -> dict[str, Any]:
     return out
 
 
+_YAML_1_1_EXPONENT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
 def _check_type(where: str, value: Any, kind: type) -> Any:
     """``value`` as ``kind``, or ``ValueError`` naming ``where`` and the expected type."""
+    # PyYAML follows YAML 1.1, where 1e-6 (no dot) is a string; it is a number to anyone else.
+    if kind is float and isinstance(value, str) and _YAML_1_1_EXPONENT.fullmatch(value.strip()):
+        value = float(value)
     ok: bool
     if kind is bool:
         ok = isinstance(value, bool)

@@ -148,6 +148,18 @@ def test_wrong_types_name_the_field(d: dict[str, Any], message: str) -> None:
         config_from_dict(d)
 
 
+def test_exponents_without_a_dot_are_numbers(tmp_path: Path) -> None:
+    """PyYAML reads ``1e-3`` as a string (YAML 1.1); in a settings file or --set it is a float."""
+    f = tmp_path / "s.yaml"
+    f.write_text("ba_function_tolerance: 1e-3\nmin_depth: 2E-1\n")
+    cfg = load_config(f)
+    assert cfg.ba_function_tolerance == pytest.approx(1e-3)
+    assert cfg.min_depth == pytest.approx(0.2)
+    assert config_from_dict(settings_from_pairs(["max_depth=+5e1"])).max_depth == 50.0
+    with pytest.raises(ValueError, match="min_depth: expected float, got str '1e'"):
+        config_from_dict({"min_depth": "1e"})
+
+
 def test_bad_files_name_file_and_line(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("mode: mono\nfps: [1,\n")
