@@ -692,6 +692,13 @@ class Config:
     @association.setter
     def association(self, arg1: str) -> None: ...
     @property
+    def ba_function_tolerance(self) -> float:
+        """
+        The local BA's rounds stop once an iteration lowers the cost by less than this fraction (Ceres' function_tolerance; its default is 1e-6).
+        """
+    @ba_function_tolerance.setter
+    def ba_function_tolerance(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None: ...
+    @property
     def ba_iterations_refine(self) -> int:
         """
         Iterations of a second round, without outliers or robust loss (0, as ORB-SLAM3: none; ORB-SLAM2: 10).

@@ -136,6 +136,7 @@ BAD: list[tuple[str, float]] = [
     ("max_local_keyframes_ba", 0),
     ("ba_iterations_robust", -1),
     ("ba_iterations_refine", -1),
+    ("ba_function_tolerance", 0.0),
     ("ba_threads", 0),
     ("cull_found_ratio", 1.5),
     ("cull_found_ratio", -0.1),

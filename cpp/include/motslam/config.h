@@ -194,8 +194,9 @@ struct Config {
   int ba_iterations_robust = 10;
   int ba_iterations_refine = 0;
   /// Ceres' function_tolerance in the local BA: a round stops once an iteration lowers the
-  /// cost by less than this fraction (Ceres' default 1e-6).
-  double ba_function_tolerance = 1e-6;
+  /// cost by less than this fraction. 1e-3 rather than Ceres' 1e-6 cuts a keyframe's mapping
+  /// by a third for the same APE and 3D MOTA (docs/experiments.md, "Keyframe and BA cost").
+  double ba_function_tolerance = 1e-3;
   int ba_threads = 1;
   double cull_found_ratio = 0.25;
   int cull_min_observations = 2;
@@ -556,7 +557,7 @@ void visit_config_fields(V&& v) {
       "none; ORB-SLAM2: 10)."));
   v(f("ba_function_tolerance", &C::ba_function_tolerance, R::above(0.0, "a fraction of the cost"),
       "The local BA's rounds stop once an iteration lowers the cost by less than this "
-      "fraction (Ceres' function_tolerance)."));
+      "fraction (Ceres' function_tolerance; its default is 1e-6)."));
   v(f("ba_threads", &C::ba_threads, R::at_least(1),
       "Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other "
       "core)."));

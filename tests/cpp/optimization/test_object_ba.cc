@@ -478,11 +478,15 @@ Background background_after(const Config& config, bool with_objects) {
 }
 
 TEST(ObjectBa, BackgroundIsUnchangedWithoutObjects) {
-  Config off = scene_config();
+  // The solutions are compared, so both solves run to Ceres' own tolerance rather than
+  // stopping early at different iterations.
+  Config on = scene_config();
+  on.ba_function_tolerance = 1e-6;
+  Config off = on;
   off.object_ba = false;
-  const Background none = background_after(scene_config(), false);
+  const Background none = background_after(on, false);
   const Background disabled = background_after(off, true);
-  const Background with = background_after(scene_config(), true);
+  const Background with = background_after(on, true);
   ASSERT_EQ(none.T_cw.size(), with.T_cw.size());
   ASSERT_EQ(none.p_w.size(), with.p_w.size());
   double max_camera = 0.0, max_point = 0.0;
