@@ -337,6 +337,22 @@ std::vector<DescriptorMatch> search_for_triangulation(
     const std::vector<int>& candidates1, const std::vector<cv::KeyPoint>& keypoints2,
     const cv::Mat& descriptors2, const std::vector<int>& candidates2, const Eigen::Matrix3d& F21,
     const Eigen::Vector2d& epipole2, const TriangulationSearchParams& params) {
+  // The second view's candidates away from the epipole, in their order, with their octave's
+  // scale: that test does not depend on the first keypoint. The epipolar test then comes
+  // before the descriptor distance, as it rejects most pairs for less.
+  struct Candidate {
+    int index;
+    double x, y, scale;
+  };
+  std::vector<Candidate> far_from_epipole;
+  far_from_epipole.reserve(candidates2.size());
+  for (int i2 : candidates2) {
+    const cv::KeyPoint& k2 = keypoints2[i2];
+    const double scale = std::pow(params.scale_factor, k2.octave);
+    const double ex = epipole2.x() - k2.pt.x, ey = epipole2.y() - k2.pt.y;
+    if (ex * ex + ey * ey < params.min_epipole_distance2 * scale) continue;
+    far_from_epipole.push_back({i2, k2.pt.x, k2.pt.y, scale});
+  }
   std::vector<DescriptorMatch> matches;
   std::vector<std::uint8_t> taken(keypoints2.size(), 0);
   for (int i1 : candidates1) {
@@ -346,18 +362,14 @@ std::vector<DescriptorMatch> search_for_triangulation(
     if (!(norm2 > 0.0)) continue;
     const std::uint8_t* d1 = descriptors1.ptr<std::uint8_t>(i1);
     int best = params.max_distance + 1, best_i2 = -1;
-    for (int i2 : candidates2) {
-      if (taken[i2]) continue;
-      const int dist = hamming_distance(d1, descriptors2.ptr<std::uint8_t>(i2));
+    for (const Candidate& c : far_from_epipole) {
+      if (taken[c.index]) continue;
+      const double num = line.x() * c.x + line.y() * c.y + line.z();
+      if (num * num / norm2 >= params.epipolar_chi2 * c.scale * c.scale) continue;
+      const int dist = hamming_distance(d1, descriptors2.ptr<std::uint8_t>(c.index));
       if (dist > params.max_distance || dist >= best) continue;
-      const cv::KeyPoint& k2 = keypoints2[i2];
-      const double scale = std::pow(params.scale_factor, k2.octave);
-      const double ex = epipole2.x() - k2.pt.x, ey = epipole2.y() - k2.pt.y;
-      if (ex * ex + ey * ey < params.min_epipole_distance2 * scale) continue;
-      const double num = line.x() * k2.pt.x + line.y() * k2.pt.y + line.z();
-      if (num * num / norm2 >= params.epipolar_chi2 * scale * scale) continue;
       best = dist;
-      best_i2 = i2;
+      best_i2 = c.index;
     }
     if (best_i2 < 0) continue;
     taken[best_i2] = 1;
