@@ -195,7 +195,8 @@ struct Config {
   int ba_iterations_refine = 0;
   /// Ceres' function_tolerance in the local BA: a round stops once an iteration lowers the
   /// cost by less than this fraction. 1e-3 rather than Ceres' 1e-6 cuts a keyframe's mapping
-  /// by a third for the same APE and 3D MOTA (docs/experiments.md, "Keyframe and BA cost").
+  /// by a fifth to a half, for the same synthetic APE and 3D MOTA and a real APE within a few
+  /// percent (docs/experiments.md, "Keyframe and BA cost").
   double ba_function_tolerance = 1e-3;
   int ba_threads = 1;
   double cull_found_ratio = 0.25;
