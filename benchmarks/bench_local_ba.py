@@ -29,7 +29,7 @@ import numpy as np
 from motslam import _core
 from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
-from motslam.eval.trajectory import evaluate_trajectory
+from motslam.eval.trajectory import evaluate_system
 from motslam.frontends import OracleFrontend, PrecomputedFrontend
 from motslam.system import System
 
@@ -62,10 +62,8 @@ def run(seq: Sequence, frames: int, oracle: bool, seed: int, settings: dict[str,
             stats["mapping_cpu_ms"] = stats["mapping_ms"] * min(1.0, cpu / max(wall, 1e-9))
             rows.append(stats)
     out: dict[str, Any] = {"keyframes": len(rows), "wall_s": time.perf_counter() - start}
-    times, poses = system.trajectory()
-    gt = seq.poses
-    if gt is not None:
-        ape = evaluate_trajectory(times, poses, seq.times[:n], gt[:n])
+    if seq.poses is not None:
+        ape = evaluate_system(system, seq, n)
         out["ape_se3_m"] = ape["se3"]["ape_m"]["rmse"]
         out["ape_sim3_m"] = ape["sim3"]["ape_m"]["rmse"]
     if rows:

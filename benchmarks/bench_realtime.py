@@ -42,7 +42,7 @@ import numpy as np
 
 from motslam import _core
 from motslam.data import Sequence
-from motslam.eval.trajectory import evaluate_trajectory
+from motslam.eval.trajectory import evaluate_system
 from motslam.frame import FrameInput
 from motslam.frontends import OracleFrontend, PrecomputedFrontend
 from motslam.sim import generate
@@ -80,7 +80,11 @@ def measure(
             time.sleep(max(0.0, 1.0 / pace_fps - (time.perf_counter() - slot_start)))
     _ = system.num_keyframes  # waits for the mapping thread to go idle
     run_s = time.perf_counter() - run_start
-    ape = camera_ape(system, seq, len(inputs))
+    ape = (
+        evaluate_system(system, seq, len(inputs))["se3"]["ape_m"]["rmse"]
+        if seq.poses is not None
+        else None
+    )
     floor = float(np.median(orb_ms))
     steps = np.asarray(step_ms)
     keyframe = np.asarray([r["keyframe"] for r in log.rows])
@@ -123,16 +127,6 @@ def measure(
         "stage p95 (ms): "
         + ", ".join(f"{s} {np.percentile(log.column(s), 95):.2f}" for s in STAGES)
     )
-
-
-def camera_ape(system: System, seq: Sequence, frames: int) -> float | None:
-    """The run's camera APE RMSE (m, SE(3) aligned) against ``poses.txt``, or None without it."""
-    gt = seq.poses
-    if gt is None:
-        return None
-    times, poses = system.trajectory()
-    ev = evaluate_trajectory(times, poses, seq.times[:frames], gt[:frames])
-    return float(ev["se3"]["ape_m"]["rmse"])
 
 
 def main() -> None:

@@ -29,7 +29,7 @@ import numpy as np
 from motslam import _core
 from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
-from motslam.eval import evaluate_trajectory
+from motslam.eval import evaluate_system
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
 from motslam.system import System
@@ -121,12 +121,11 @@ def main() -> None:
             growth = (rows[-1][1] - rows[1][1]) / ((len(rows) - 2) * args.block) * 1000.0
             print(f"RSS growth after the second block: {growth:.1f} MiB per 1000 frames")
         if seq.poses is not None:
-            times, poses = system.trajectory()
-            ape = evaluate_trajectory(times, poses, seq.times[:n], seq.poses[:n])
+            ape = evaluate_system(system, seq, n)
             print(
                 f"camera APE over the run: SE3 {ape['se3']['ape_rmse_percent']:.2f} % / "
                 f"Sim3 {ape['sim3']['ape_rmse_percent']:.2f} % of path "
-                f"({len(times)} of {n} frames with a pose)"
+                f"({ape['num_est']} of {n} frames with a pose)"
             )
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from motslam import _core
 from motslam.data import Sequence
-from motslam.eval import evaluate_trajectory
+from motslam.eval import evaluate_system
 from motslam.frame import FrameInput
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
@@ -64,9 +64,7 @@ def run(seq: Sequence, inputs: list[FrameInput], mode: str) -> dict[str, float]:
         objects += len(out.objects)
         if out.is_keyframe:
             ba_s.append(float(system._engine.last_mapping_stats()["ba_seconds"]))
-    times, poses = system.trajectory()
-    assert seq.poses is not None
-    m = evaluate_trajectory(times, poses, seq.times[: len(inputs)], seq.poses[: len(inputs)])
+    m = evaluate_system(system, seq, len(inputs))
     print(f"  [{mode}]")
     print(f"  step per frame:      {_percentiles(step_s)}")
     print(f"  local BA per KF:     {_percentiles(ba_s)}   ({len(ba_s)} keyframes made)")

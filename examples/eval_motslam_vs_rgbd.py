@@ -23,7 +23,7 @@ from pathlib import Path
 from motslam import _core
 from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
-from motslam.eval import evaluate_trajectory
+from motslam.eval import evaluate_system
 from motslam.frontends import OracleFrontend
 from motslam.sim import generate
 from motslam.system import System
@@ -36,9 +36,7 @@ def ape_percent(seq: Sequence, frontend: OracleFrontend, n: int, config: _core.C
     for i in range(n):
         system.step(frontend[i])
     wall = time.perf_counter() - t0
-    times, poses = system.trajectory()
-    assert seq.poses is not None
-    m = evaluate_trajectory(times, poses, seq.times[:n], seq.poses[:n])
+    m = evaluate_system(system, seq, n)
     return {
         "se3": m["se3"]["ape_rmse_percent"],
         "sim3": m["sim3"]["ape_rmse_percent"],

@@ -25,7 +25,7 @@ training sequence of ``../shared/data/kitti_tracking_train``) and each front-end
 scored against ``label_02`` on the same frames (:func:`motslam.eval.objects.score_objects`,
 class Car): KITTI AP_bv and AP_3D (IoU 0.25, Easy / Moderate / Hard, devkit sampling), 3D CLEAR
 MOT (IoU 0.25) and 2D CLEAR MOT (IoU 0.5); the camera APE (Sim(3) and SE(3) aligned, % of the
-path) is scored with :func:`motslam.eval.evaluate_trajectory`. ``--ablation`` runs each input
+path) is scored with :func:`motslam.eval.evaluate_system`. ``--ablation`` runs each input
 once per variant of :data:`VARIANTS`: object BA off, object BA (the paper), object BA with the
 detection and smoothness priors, the paper's object BA reporting its points' poses unfused
 (``object_output_fusion`` off: the system before the output fusion) or standing
@@ -63,7 +63,7 @@ import motslam.sim
 from motslam import _core
 from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence, TrackingLabels
-from motslam.eval import evaluate_trajectory
+from motslam.eval import evaluate_system
 from motslam.eval.objects import (
     ObjectBoxLog,
     centre_errors,
@@ -236,9 +236,8 @@ def run_one(
     assert seq.labels is not None and seq.poses is not None
     gt = frames_of(seq.labels, range(len(seq)))
     ape = None
-    times, poses = system.trajectory()
     try:
-        ape = evaluate_trajectory(times, poses, seq.times, seq.poses)
+        ape = evaluate_system(system, seq)
     except ValueError as exc:
         print(f"  ({name}: camera APE not scored: {exc})")
     return Run(

@@ -1,6 +1,7 @@
 """Evaluation of motslam results (docs/design.md section 5).
 
-* :func:`evaluate_trajectory`: APE / RPE of the camera through evo, Sim(3) and SE(3) aligned.
+* :func:`evaluate_trajectory`: APE / RPE of the camera through evo, Sim(3) and SE(3) aligned;
+  :func:`evaluate_system` scores a run's System against its Sequence.
 * :func:`clear_mot`, :func:`clear_mot_sequences`: CLEAR MOT with motmetrics, KITTI rules.
 * :class:`KittiMot`, :func:`kitti_mot`: the same rules counted as AB3DMOT's evaluator counts
   them, with its score sweep (sAMOTA, AMOTA, AMOTP); :func:`hota_kitti`: TrackEval's HOTA;
@@ -20,7 +21,7 @@ from motslam.eval.kitti_mot import KittiMot, kitti_mot
 from motslam.eval.report import format_metrics
 from motslam.eval.results import evaluate_results, write_metrics_json
 from motslam.eval.tracking import clear_mot, clear_mot_sequences
-from motslam.eval.trajectory import evaluate_trajectory
+from motslam.eval.trajectory import evaluate_system, evaluate_trajectory
 
 __all__ = [
     "KittiMot",
@@ -29,6 +30,7 @@ __all__ = [
     "clear_mot",
     "clear_mot_sequences",
     "evaluate_results",
+    "evaluate_system",
     "evaluate_trajectory",
     "format_metrics",
     "hota_kitti",

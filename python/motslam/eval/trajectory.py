@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,10 @@ from evo.core import lie_algebra, metrics, sync
 from evo.core.geometry import GeometryException, umeyama_alignment
 from evo.core.trajectory import PoseTrajectory3D
 from evo.core.units import Unit
+
+if TYPE_CHECKING:
+    from motslam.data import Sequence
+    from motslam.system import System
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -205,6 +209,21 @@ def evaluate_trajectory(
             "alignment": method,
         }
     return result
+
+
+def evaluate_system(system: System, seq: Sequence, frames: int | None = None) -> dict[str, Any]:
+    """:func:`evaluate_trajectory` of ``system``'s refined trajectory against the first
+    ``frames`` poses of ``seq`` (default: all of them), the sequence a run stepped through.
+
+    Raises:
+        ValueError: ``seq`` has no ``poses.txt``, or as :func:`evaluate_trajectory`.
+    """
+    gt = seq.poses
+    if gt is None:
+        raise ValueError(f"{seq.root}: no poses.txt to score the trajectory against")
+    n = len(seq) if frames is None else frames
+    times, poses = system.trajectory()
+    return evaluate_trajectory(times, poses, seq.times[:n], gt[:n])
 
 
 def _aligned(
