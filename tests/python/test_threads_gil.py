@@ -12,6 +12,7 @@ at a load of ~10 the two take the same time either way), so the release is teste
 from __future__ import annotations
 
 import functools
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -45,6 +46,20 @@ def inputs(
     return out
 
 
+@pytest.fixture
+def short_switch_interval() -> object:
+    """A 0.1 ms GIL switch interval, so a held GIL shows as near-zero counts.
+
+    After a call that holds the GIL returns, the waiting counter runs for one switch interval
+    (5 ms by default) before the caller reads the count. For a sort as short as a fast machine's
+    (0.1 s) that boundary alone was a quarter of the counting rate during a step.
+    """
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    yield
+    sys.setswitchinterval(before)
+
+
 def _counts_during(calls: list[Callable[[], object]]) -> tuple[int, float]:
     """Increments a counting thread makes while each call runs (summed), and the calls' time."""
     stop = threading.Event()
@@ -70,6 +85,7 @@ def _counts_during(calls: list[Callable[[], object]]) -> tuple[int, float]:
     return inside, seconds
 
 
+@pytest.mark.usefixtures("short_switch_interval")
 def test_a_python_thread_runs_while_step_runs(inputs) -> None:  # type: ignore[no-untyped-def]
     camera, frames = inputs[0]
     system = motslam.System(motslam.Config(camera=camera, mode="motslam"))
@@ -78,8 +94,8 @@ def test_a_python_thread_runs_while_step_runs(inputs) -> None:  # type: ignore[n
     holds, hold_s = _counts_during([lambda: sorted(big)])  # about a second, GIL held
     step_rate, hold_rate = steps / step_s, holds / hold_s
     assert steps > 10_000, (steps, step_s)
-    # measured: ~2e6 counts/s during step, ~1e5/s during the sort (its boundaries)
-    assert step_rate > 4 * hold_rate, (step_rate, hold_rate)
+    # measured here: ~4e6 counts/s during step, ~3e4/s during the sort (its boundaries)
+    assert step_rate > 20 * hold_rate, (step_rate, hold_rate)
 
 
 def test_two_systems_step_at_the_same_time(inputs) -> None:  # type: ignore[no-untyped-def]
