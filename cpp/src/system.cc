@@ -333,13 +333,6 @@ StepResult System::step(const FrameInput& input) {
     mapper_->process(tr.new_keyframe);
   }
   ms.mapping = clock.lap();
-  if (config_.mode == Mode::kMotslam && config_.association == Association::kWorld3d) {
-    if (tr.state == TrackingState::kNewMap) world3d_.forget_world();
-    if (tr.state != TrackingState::kInitializing) {
-      world3d_.fuse((tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw()).inverse());
-    }
-  }
-  ms.mot += clock.lap();  // the world3d filters' update with the final pose
   if (objects_on) {
     // A lost frame's pose is a prediction: the object centres of it would be too.
     if (static_objects_on() && tr.state != TrackingState::kInitializing &&
@@ -352,6 +345,17 @@ StepResult System::step(const FrameInput& input) {
     fill_object_states(out, T_cw_final.inverse());
   }
   ms.objects += clock.lap();
+  if (config_.mode == Mode::kMotslam && config_.association == Association::kWorld3d) {
+    if (tr.state == TrackingState::kNewMap) world3d_.forget_world();
+    if (tr.state != TrackingState::kInitializing) {
+      std::map<int, World3dStateEstimate> states;
+      if (objects_on && config_.world3d_state_feedback && !records_.empty()) {
+        states = world3d_state_estimates(input.timestamp - records_.back().timestamp);
+      }
+      world3d_.fuse((tr.new_keyframe ? tr.new_keyframe->T_cw() : frame.T_cw()).inverse(), states);
+    }
+  }
+  ms.mot += clock.lap();  // the world3d filters' update with the final pose
 
   out.frame_id = frame.id();
   out.state = tr.state;
@@ -405,6 +409,33 @@ void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
     t.num_points = o->num_tracked_points;
   }
   out.num_object_points = object_map_->num_points();
+}
+
+std::map<int, World3dStateEstimate> System::world3d_state_estimates(double frame_dt) const {
+  std::map<int, World3dStateEstimate> out;
+  const long frame_id = object_tracker_->last_frame_id();
+  const auto& results = object_tracker_->last_results();
+  for (const auto& [track_id, o] : object_map_->objects()) {
+    if (!o.has_pose || o.frame_id != frame_id || !o.dims.allFinite() || !(o.dims.minCoeff() > 0)) {
+      continue;
+    }
+    const auto r = results.find(track_id);
+    const bool fused_output = r != results.end() && r->second.T_wo_output.has_value();
+    const bool from_points =
+        o.source == ObjectPoseSource::kPoints || o.source == ObjectPoseSource::kOptimized;
+    // A detection-posed object is fed back only when its standing-fused centre is reported.
+    if (!from_points && !fused_output) continue;
+    World3dStateEstimate e;
+    e.box = world_box_of_pose(fused_output ? *r->second.T_wo_output : o.T_wo, o.dims);
+    if (!from_points) {
+      e.velocity = Eigen::Vector3d::Zero();  // reported as standing still
+    } else if (frame_dt > 0.0 && !o.velocity.isZero(0.0)) {
+      // (exactly zero: not measured yet, an object needs two measured estimates)
+      e.velocity = o.linear_velocity_w() * frame_dt;
+    }
+    out.emplace(track_id, e);
+  }
+  return out;
 }
 
 void System::fill_from_detection(TrackedObject& t, const SE3& T_wc) const {

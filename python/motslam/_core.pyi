@@ -1375,6 +1375,13 @@ class Config:
         """
     @world3d_min_hits.setter
     def world3d_min_hits(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def world3d_state_feedback(self) -> bool:
+        """
+        association world3d: a track's 3D filter fuses its object's pose from points or the object BA, or its standing-fused centre, and its velocity, in place of the raw 3D detection.
+        """
+    @world3d_state_feedback.setter
+    def world3d_state_feedback(self, arg1: bool) -> None: ...
 
 class TrackedObject:
     """

@@ -421,7 +421,8 @@ and 3D GIoU with Hungarian assignment, a low-score second stage, 2D IoU for dete
            "Associates one frame: boxes (N, 4), scores (N,), labels (N,), boxes3d (N, 7) "
            "camera-frame [x, y, z, h, w, l, ry] (NaN rows: none) under the camera -> world pose "
            "T_wc. Returns all live tracks in id order.")
-      .def("fuse", &World3dTracker::fuse, py::arg("T_wc"),
+      .def(
+          "fuse", [](World3dTracker& t, const SE3& T_wc) { t.fuse(T_wc); }, py::arg("T_wc"),
            "Fuses the last update's 3D boxes with the frame's final camera -> world pose.")
       .def("forget_world", &World3dTracker::forget_world)
       .def("tracks", &World3dTracker::tracks)

@@ -133,6 +133,9 @@ struct Config {
   double world3d_max_distance = 10.0;
   int world3d_max_age = 2;
   int world3d_min_hits = 3;
+  /// The object states (points, object BA, standing-object fusion) feed their boxes and
+  /// velocities back into the world3d filters (world3d_tracker.h, fuse).
+  bool world3d_state_feedback = true;
   /// Keypoints on a mask's border (ORB corners sit on silhouettes) otherwise leak into the
   /// background (docs/experiments.md, "Mask margin and missed-track labels on dense traffic").
   int mask_margin_px = 10;
@@ -465,6 +468,10 @@ void visit_config_fields(V&& v) {
   v(f("world3d_min_hits", &C::world3d_min_hits, R::at_least(0),
       "association world3d: matches in a row (after the creating detection) before "
       "confirmation."));
+  v(f("world3d_state_feedback", &C::world3d_state_feedback, yes_no,
+      "association world3d: a track's 3D filter fuses its object's pose from points or the "
+      "object BA, or its standing-fused centre, and its velocity, in place of the raw 3D "
+      "detection."));
   v(f("mask_margin_px", &C::mask_margin_px, R::at_least(0, "px"),
       "Dilation (px) of masks (or boxes) when labelling keypoints."));
   v(f("missed_track_frames", &C::missed_track_frames, R::at_least(0),

@@ -225,6 +225,10 @@ class System {
   /// The 3D state of the frame's objects into out.objects (after local mapping; T_wc: the
   /// frame's final pose).
   void fill_object_states(StepResult& out, const SE3& T_wc) const;
+  /// world3d_state_feedback: per object of this frame (its state's frame) posed from its
+  /// points or the object BA, or reported at its standing-fused centre, its world box and
+  /// centre velocity (m per frame: the state's m/s times `frame_dt`, zero for a standing one).
+  std::map<int, World3dStateEstimate> world3d_state_estimates(double frame_dt) const;
   /// A tentative track's pose and size from its detection's 3D box (when it has one).
   void fill_from_detection(TrackedObject& t, const SE3& T_wc) const;
   /// check_frame_input and the timestamp rule; call with mutex_ held.

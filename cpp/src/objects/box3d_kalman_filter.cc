@@ -91,4 +91,17 @@ void Box3dKalmanFilter::update(const Measurement& z) {
   x_(3) = wrap_angle(x_(3));
 }
 
+void Box3dKalmanFilter::update_velocity(const Eigen::Vector3d& v, double variance) {
+  using Matrix3x10 = Eigen::Matrix<double, 3, 10>;
+  Matrix3x10 H = Matrix3x10::Zero();
+  H.rightCols<3>().setIdentity();
+  const Eigen::Matrix3d R = variance * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix<double, 10, 3> PHt = P_ * H.transpose();
+  const Eigen::Matrix<double, 10, 3> K = PHt * (H * PHt + R).inverse();
+  x_ += K * (v - H * x_);
+  const Covariance I_KH = Covariance::Identity() - K * H;
+  P_ = I_KH * P_ * I_KH.transpose() + K * R * K.transpose();
+  x_(3) = wrap_angle(x_(3));
+}
+
 }  // namespace motslam

@@ -16,6 +16,10 @@ namespace motslam {
 namespace {
 
 constexpr double kForbidden = std::numeric_limits<double>::infinity();
+// A fed-back velocity (m per frame) is trusted as much as a measured box's centre (R = I): at
+// 0.01, a frame's process noise, it overrode the filter's own velocity and lost 1.6 points of
+// 3D MOTA on the real replays (docs/experiments.md, "State feedback into the world3d filters").
+constexpr double kVelocityVariance = 1.0;
 
 [[noreturn]] void fail(const std::string& field, const std::string& message) {
   throw std::invalid_argument(field + ": expected " + message);
@@ -63,10 +67,14 @@ void World3dOptions::validate() const {
 
 Eigen::Matrix<double, 7, 1> world_box(const Eigen::Matrix<double, 7, 1>& box_c, const SE3& T_wc) {
   const Box3d b = Box3d::from_vector(box_c);
-  const SE3 T_wo = T_wc * b.pose();
+  return world_box_of_pose(T_wc * b.pose(), b.dims());
+}
+
+Eigen::Matrix<double, 7, 1> world_box_of_pose(const SE3& T_wo, const Eigen::Vector3d& dims_hwl) {
   const Eigen::Matrix3d R = T_wo.rotation();
   Eigen::Matrix<double, 7, 1> v;
-  v << T_wo.translation(), wrap_angle(std::atan2(-R(2, 0), R(0, 0))), b.l, b.w, b.h;
+  v << T_wo.translation(), wrap_angle(std::atan2(-R(2, 0), R(0, 0))), dims_hwl(2), dims_hwl(1),
+      dims_hwl(0);
   return v;
 }
 
@@ -101,15 +109,18 @@ void World3dTracker::forget_world() {
   }
 }
 
-void World3dTracker::fuse(const SE3& T_wc) {
+void World3dTracker::fuse(const SE3& T_wc, const std::map<int, World3dStateEstimate>& states) {
   for (Entry& e : entries_) {
-    if (!e.pending) continue;
-    const Box3dKalmanFilter::Measurement z = world_box(*e.pending, T_wc);
+    const auto it = states.find(e.track.track_id);
+    const World3dStateEstimate* state = it == states.end() ? nullptr : &it->second;
+    if (!state && !e.pending) continue;
+    const Box3dKalmanFilter::Measurement z = e.pending ? world_box(*e.pending, T_wc) : state->box;
     if (e.filter3d) {
       e.filter3d->update(z);
     } else {
       e.filter3d.emplace(z);
     }
+    if (state && state->velocity) e.filter3d->update_velocity(*state->velocity, kVelocityVariance);
     e.pending.reset();
   }
 }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <stdexcept>
 
 #include "motslam/geometry/box3d.h"
@@ -58,6 +59,22 @@ TEST(Box3dKalmanFilter, ConstantVelocityAndYawCorrection) {
   EXPECT_NEAR(wrap_angle(kf.state()(3) - (0.1 + M_PI)), 0.0, 1e-9);
   EXPECT_NEAR(Box3dKalmanFilter::corrected_yaw(3.0, -3.0), 3.0 - 2 * M_PI, 1e-12);
   EXPECT_NEAR(Box3dKalmanFilter::corrected_yaw(0.0, 3.0), M_PI, 1e-12);
+}
+
+TEST(Box3dKalmanFilter, VelocityMeasurement) {
+  // A new filter's velocity variance is 10^4 and uncorrelated: a measured velocity of variance
+  // 0.01 sets it to v * 10^4 / (10^4 + 0.01) and leaves the box as it was.
+  Box3dKalmanFilter kf(box(1, 2, 3, 0.1, 4, 2, 1.5));
+  const Eigen::Vector3d v(1.0, 0.0, -0.5);
+  kf.update_velocity(v, 0.01);
+  const double gain = 1e4 / (1e4 + 0.01);
+  EXPECT_NEAR((kf.state().tail<3>() - gain * v).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((kf.box() - box(1, 2, 3, 0.1, 4, 2, 1.5)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(kf.covariance()(7, 7), 1e4 * 0.01 / (1e4 + 0.01), 1e-12);
+  EXPECT_NEAR(kf.covariance()(0, 0), 10.0, 1e-12);
+  kf.predict();
+  EXPECT_NEAR(kf.box()(0), 1.0 + gain, 1e-12);
+  EXPECT_NEAR(kf.box()(2), 3.0 - 0.5 * gain, 1e-12);
 }
 
 // Two cars whose images cross: A at 12 m moving right, B at 22 m moving left, 1 m per frame.
@@ -187,6 +204,56 @@ TEST(World3dTracker, CameraMotionIsTheWorldFrame) {
   ASSERT_TRUE(a.has_value());
   EXPECT_NEAR((*a)(2), 12.0 + 19.0, 0.1);
   EXPECT_NEAR((*a)(0), 0.0, 1e-9);
+}
+
+TEST(World3dTracker, ObjectStateEstimatesCarryTheFilter) {
+  // Car A stands at x = 0, z = 12. A frame's 3D detection is fused as it is; a frame without
+  // one fuses the object state's box (its points' pose), and the state's velocity moves the
+  // prediction.
+  const Scene scene;
+  const SE3 T_wc;
+  World3dStateEstimate state;
+  state.box = world_box(scene.kitti(0.0, 12.0), T_wc);
+  state.box(2) = 11.0;  // the points' pose, 1 m nearer than the detection
+  state.velocity = Eigen::Vector3d(1.0, 0.0, 0.0);
+  const std::map<int, World3dStateEstimate> states{{1, state}};
+  World3dTracker fed, plain;
+  World3dDetections d = scene.frame(6, 0.95, true, false);
+  for (World3dTracker* t : {&fed, &plain}) t->update(d, T_wc);
+  fed.fuse(T_wc, states);
+  plain.fuse(T_wc);
+  ASSERT_TRUE(fed.world_box_of(1) && plain.world_box_of(1));
+  EXPECT_NEAR((*fed.world_box_of(1))(2), 12.0, 1e-9);  // the detection's centre
+  // Velocity variance 1 against the new filter's 10^4.
+  const double gain = 1e4 / (1e4 + 1.0);
+
+  d.boxes3d.row(0).setConstant(std::nan(""));  // the next frame has a 2D box only
+  for (World3dTracker* t : {&fed, &plain}) {
+    const std::vector<Track> tracks = t->update(d, T_wc);
+    ASSERT_EQ(id_of(tracks, 0), 1);
+  }
+  EXPECT_NEAR((*fed.world_box_of(1))(0), gain, 1e-9);  // predicted with the state's velocity
+  EXPECT_NEAR((*plain.world_box_of(1))(0), 0.0, 1e-9);
+  fed.fuse(T_wc, states);
+  plain.fuse(T_wc);
+  // The state's box at z = 11 against the prediction at 12: the filter moves toward it.
+  const double z = (*fed.world_box_of(1))(2);
+  EXPECT_LT(z, 12.0 - 0.5);
+  EXPECT_GT(z, 11.0);
+  EXPECT_NEAR((*plain.world_box_of(1))(2), 12.0, 1e-9);  // nothing to fuse
+}
+
+TEST(World3dTracker, WorldBoxOfAPoseMatchesTheCameraBox) {
+  const Scene scene;
+  const SE3 T_wc(SO3::exp(Eigen::Vector3d(0.0, 0.3, 0.0)), Eigen::Vector3d(1.0, 0.0, 2.0));
+  const Vector7 b = scene.kitti(2.0, 15.0);
+  const Box3d box_c = Box3d::from_vector(b);
+  const Vector7 expected = world_box(b, T_wc);
+  EXPECT_NEAR((world_box_of_pose(T_wc * box_c.pose(), box_c.dims()) - expected).norm(), 0.0,
+              1e-12);
+  EXPECT_NEAR(expected(4), 4.0, 1e-12);  // l, w, h
+  EXPECT_NEAR(expected(5), 1.8, 1e-12);
+  EXPECT_NEAR(expected(6), 1.5, 1e-12);
 }
 
 TEST(World3dTracker, ArchiveRoundTripIsBitIdentical) {

@@ -17,6 +17,8 @@
 // and the measured yaw differ by more than 90 degrees, and by 2 pi when they lie on either side
 // of the +-pi seam), then the gain K = P H^T (H P H^T + R)^-1, x += K (z - H x), the Joseph-form
 // covariance P = (I - K H) P (I - K H)^T + K R K^T as filterpy computes it, and the yaw wrapped.
+// update_velocity(v, variance): the same update on a measured centre velocity, H = [0 I_3],
+// R = variance I_3 (World3dTracker's feedback from the object states; not in AB3DMOT).
 
 #include <Eigen/Core>
 
@@ -36,6 +38,8 @@ class Box3dKalmanFilter {
 
   void predict();
   void update(const Measurement& z);
+  /// Fuses a measured centre velocity v (m per frame) of the given variance (m^2 per frame^2).
+  void update_velocity(const Eigen::Vector3d& v, double variance);
 
   /// The state's box [x, y, z, yaw, l, w, h].
   Measurement box() const { return x_.head<7>(); }

@@ -27,13 +27,18 @@
 //      fuse(). Each unmatched high detection starts a track (next id), with a 3D state when it
 //      has a 3D box.
 //   7. Confirmation and erasure as SortTracker's (min_hits, max_age, persistent confirmation).
-// fuse(T_wc), once the frame's camera pose is final, fuses each kept 3D box, moved into the
-// world with that pose, into its track's 3D filter (or starts the filter).
+// fuse(T_wc, states), once the frame's camera pose is final, fuses each kept 3D box, moved into
+// the world with that pose, into its track's 3D filter (or starts the filter). A track given an
+// object state's estimate (its pose from points or the object BA, or its standing-fused centre)
+// fuses the estimate's box when the frame gave it no 3D box, and the estimate's velocity when
+// it has one: the object map's evidence (foreground points over keyframes, a history of
+// detections) carries the filter where the detector does not.
 //
 // Cost: 1 - GIoU (AB3DMOT's best metric on KITTI) rather than a Mahalanobis distance: it needs
 // no calibrated covariance of the detector's boxes, and it sees size and heading as well as the
 // centre. Settings and their tuning: docs/experiments.md, "World-frame 3D association".
 
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -75,6 +80,15 @@ struct World3dDetections {
 /// (giou3d.h's OrientedBox) under the camera -> world pose T_wc: the geometric centre moved,
 /// the yaw the heading of the box's length axis in the world's x-z plane.
 Eigen::Matrix<double, 7, 1> world_box(const Eigen::Matrix<double, 7, 1>& box_c, const SE3& T_wc);
+/// The world box [x, y, z, yaw, l, w, h] of a box pose T_wo (box3d.h's frame: origin at the
+/// geometric centre, x along the length) of size dims_hwl = (h, w, l).
+Eigen::Matrix<double, 7, 1> world_box_of_pose(const SE3& T_wo, const Eigen::Vector3d& dims_hwl);
+
+/// An object state's estimate of its track's box, fed back by World3dTracker::fuse.
+struct World3dStateEstimate {
+  Eigen::Matrix<double, 7, 1> box;          ///< world [x, y, z, yaw, l, w, h]
+  std::optional<Eigen::Vector3d> velocity;  ///< the centre's world velocity, m per frame
+};
 
 class World3dTracker {
  public:
@@ -84,8 +98,9 @@ class World3dTracker {
   /// track id. Throws std::invalid_argument naming the argument for bad input; the tracker is
   /// then unchanged.
   std::vector<Track> update(const World3dDetections& detections, const SE3& T_wc);
-  /// Fuses the last update's 3D boxes with the frame's final camera -> world pose.
-  void fuse(const SE3& T_wc);
+  /// Fuses the last update's 3D boxes with the frame's final camera -> world pose, or the
+  /// object states' estimates by track id where given (header comment).
+  void fuse(const SE3& T_wc, const std::map<int, World3dStateEstimate>& states = {});
   /// The world frame was replaced (a new map): every 3D state is dropped, and restarts from
   /// its track's next 3D detection.
   void forget_world();
