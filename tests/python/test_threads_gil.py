@@ -4,7 +4,7 @@ A wall-clock "two threads beat serial" check is load-dependent (this 2-core mach
 at a load of ~10 the two take the same time either way), so the release is tested directly:
 
 * a Python thread keeps counting while ``step`` runs (it stops dead during a C call that holds
-  the GIL, ``sorted`` of a big list, the control);
+  the GIL for a second, ``sum`` over a range, the control);
 * two threads stepping two systems are inside ``step`` at the same time for most of their
   step time (with the GIL held, one thread's step would exclude the other's).
 """
@@ -51,13 +51,24 @@ def short_switch_interval() -> object:
     """A 0.1 ms GIL switch interval, so a held GIL shows as near-zero counts.
 
     After a call that holds the GIL returns, the waiting counter runs for one switch interval
-    (5 ms by default) before the caller reads the count. For a sort as short as a fast machine's
-    (0.1 s) that boundary alone was a quarter of the counting rate during a step.
+    (5 ms by default) before the caller reads the count; on a loaded machine, for up to an OS
+    time slice. Hence also a control of at least a second: its boundaries then count for little.
     """
     before = sys.getswitchinterval()
     sys.setswitchinterval(1e-4)
     yield
     sys.setswitchinterval(before)
+
+
+def _gil_held_call(min_seconds: float = 1.0) -> Callable[[], object]:
+    """A single C call that holds the GIL for at least ``min_seconds`` on this machine."""
+    n = 1 << 20
+    while True:
+        t0 = time.perf_counter()
+        sum(range(n))
+        if time.perf_counter() - t0 >= min_seconds:
+            return functools.partial(sum, range(n))
+        n *= 2
 
 
 def _counts_during(calls: list[Callable[[], object]]) -> tuple[int, float]:
@@ -90,12 +101,12 @@ def test_a_python_thread_runs_while_step_runs(inputs) -> None:  # type: ignore[n
     camera, frames = inputs[0]
     system = motslam.System(motslam.Config(camera=camera, mode="motslam"))
     steps, step_s = _counts_during([functools.partial(system.step, f) for f in frames])
-    big = [float((i * 7919) % 1000003) for i in range(2_000_000)]
-    holds, hold_s = _counts_during([lambda: sorted(big)])  # about a second, GIL held
+    holds, hold_s = _counts_during([_gil_held_call()])
     step_rate, hold_rate = steps / step_s, holds / hold_s
     assert steps > 10_000, (steps, step_s)
-    # measured here: ~4e6 counts/s during step, ~3e4/s during the sort (its boundaries)
-    assert step_rate > 20 * hold_rate, (step_rate, hold_rate)
+    # measured here: 3e6-1e7 counts/s during step, 4e4-9e4/s during the held call (its
+    # boundaries) with three other processes on the two cores
+    assert step_rate > 10 * hold_rate, (step_rate, hold_rate)
 
 
 def test_two_systems_step_at_the_same_time(inputs) -> None:  # type: ignore[no-untyped-def]
