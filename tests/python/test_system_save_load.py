@@ -312,10 +312,14 @@ def test_every_config_field_survives(tmp_path: Path) -> None:
     assert loaded.last_timestamp() is None
 
 
-def test_world3d_association_continues_identically(highway: Scene, tmp_path: Path) -> None:
+@pytest.mark.parametrize("state_feedback", [False, True])
+def test_world3d_association_continues_identically(
+    highway: Scene, tmp_path: Path, state_feedback: bool
+) -> None:
     config = _core.Config(camera=highway.seq.camera, mode="motslam")
     config.association = "world3d"
     config.world3d_min_hits = 1
+    config.world3d_state_feedback = state_feedback
     candidates = list(range(8, 14))
     outs, _, checked = _check_continuations(
         config, highway.frames, candidates, tmp_path, _keyframe_and_not(candidates)

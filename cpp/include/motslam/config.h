@@ -134,8 +134,10 @@ struct Config {
   int world3d_max_age = 2;
   int world3d_min_hits = 3;
   /// The object states (points, object BA, standing-object fusion) feed their boxes and
-  /// velocities back into the world3d filters (world3d_tracker.h, fuse).
-  bool world3d_state_feedback = true;
+  /// velocities back into the world3d filters (world3d_tracker.h, fuse). Off: it lost 0.1 3D
+  /// MOTA and 2.3 sAMOTA on the real replays (docs/experiments.md, "State feedback into the
+  /// world3d filters").
+  bool world3d_state_feedback = false;
   /// Keypoints on a mask's border (ORB corners sit on silhouettes) otherwise leak into the
   /// background (docs/experiments.md, "Mask margin and missed-track labels on dense traffic").
   int mask_margin_px = 10;

@@ -152,10 +152,8 @@ Config read_config(ArchiveReader& r) {
   };
 
   Config config;
-  // Files written before these settings existed ran Ceres' default tolerance and no world3d
-  // feedback; they continue as they did.
+  // Files written before the setting existed ran Ceres' default; they continue as they did.
   config.ba_function_tolerance = 1e-6;
-  config.world3d_state_feedback = false;
   visit_config_fields([&](const auto& f) {
     using T = typename std::decay_t<decltype(f)>::value_type;
     const std::string key = field_key(f);
