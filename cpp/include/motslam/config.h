@@ -131,7 +131,9 @@ struct Config {
   double world3d_iou_threshold = 0.3;
   double world3d_low_score = 0.9;
   double world3d_max_distance = 10.0;
-  int world3d_max_age = 2;
+  /// 4, not AB3DMOT's 2: +0.3 3D MOTA on the replays of 0000-0010 (docs/experiments.md,
+  /// "World-frame 3D association").
+  int world3d_max_age = 4;
   int world3d_min_hits = 3;
   /// The object states (points, object BA, standing-object fusion) feed their boxes and
   /// velocities back into the world3d filters (world3d_tracker.h, fuse). Off: it lost 0.1 3D
