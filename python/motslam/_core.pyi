@@ -1378,7 +1378,7 @@ class Config:
     @property
     def world3d_state_feedback(self) -> bool:
         """
-        association world3d: a track's 3D filter fuses its object's pose from points or the object BA, or its standing-fused centre, and its velocity, in place of the raw 3D detection.
+        association world3d: a track's 3D filter also fuses its object's velocity (zero for a standing-fused object), and its pose from points or the object BA when the frame has no 3D box for the track.
         """
     @world3d_state_feedback.setter
     def world3d_state_feedback(self, arg1: bool) -> None: ...

@@ -473,9 +473,9 @@ void visit_config_fields(V&& v) {
       "association world3d: matches in a row (after the creating detection) before "
       "confirmation."));
   v(f("world3d_state_feedback", &C::world3d_state_feedback, yes_no,
-      "association world3d: a track's 3D filter fuses its object's pose from points or the "
-      "object BA, or its standing-fused centre, and its velocity, in place of the raw 3D "
-      "detection."));
+      "association world3d: a track's 3D filter also fuses its object's velocity (zero for a "
+      "standing-fused object), and its pose from points or the object BA when the frame has "
+      "no 3D box for the track."));
   v(f("mask_margin_px", &C::mask_margin_px, R::at_least(0, "px"),
       "Dilation (px) of masks (or boxes) when labelling keypoints."));
   v(f("missed_track_frames", &C::missed_track_frames, R::at_least(0),
