@@ -398,10 +398,7 @@ void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
     if (o->has_pose) t.T_wo = o->T_wo;
     // Fused with this frame's detection (ObjectTracker::fuse_outputs), when it was.
     if (o->has_pose && o->frame_id == object_tracker_->last_frame_id()) {
-      const auto it = object_tracker_->last_results().find(t.track_id);
-      if (it != object_tracker_->last_results().end() && it->second.T_wo_output) {
-        t.T_wo = *it->second.T_wo_output;
-      }
+      if (const SE3* fused = object_tracker_->fused_output(t.track_id)) t.T_wo = *fused;
     }
     t.dims = o->dims;
     t.velocity = o->has_pose ? o->linear_velocity_w() : Eigen::Vector3d::Zero();
@@ -414,23 +411,20 @@ void System::fill_object_states(StepResult& out, const SE3& T_wc) const {
 std::map<int, World3dStateEstimate> System::world3d_state_estimates(double frame_dt) const {
   std::map<int, World3dStateEstimate> out;
   const long frame_id = object_tracker_->last_frame_id();
-  const auto& results = object_tracker_->last_results();
   for (const auto& [track_id, o] : object_map_->objects()) {
     if (!o.has_pose || o.frame_id != frame_id || !o.dims.allFinite() || !(o.dims.minCoeff() > 0)) {
       continue;
     }
-    const auto r = results.find(track_id);
-    const bool fused_output = r != results.end() && r->second.T_wo_output.has_value();
+    const SE3* fused = object_tracker_->fused_output(track_id);
     const bool from_points =
         o.source == ObjectPoseSource::kPoints || o.source == ObjectPoseSource::kOptimized;
     // A detection-posed object is fed back only when its standing-fused centre is reported.
-    if (!from_points && !fused_output) continue;
+    if (!from_points && !fused) continue;
     World3dStateEstimate e;
-    e.box = world_box_of_pose(fused_output ? *r->second.T_wo_output : o.T_wo, o.dims);
+    e.box = world_box_of_pose(fused ? *fused : o.T_wo, o.dims);
     if (!from_points) {
       e.velocity = Eigen::Vector3d::Zero();  // reported as standing still
-    } else if (frame_dt > 0.0 && !o.velocity.isZero(0.0)) {
-      // (exactly zero: not measured yet, an object needs two measured estimates)
+    } else if (frame_dt > 0.0 && object_tracker_->velocity_known(track_id)) {
       e.velocity = o.linear_velocity_w() * frame_dt;
     }
     out.emplace(track_id, e);

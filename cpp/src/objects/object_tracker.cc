@@ -151,6 +151,11 @@ void ObjectTracker::track(const Frame& frame, const cv::Mat& depth,
   }
 }
 
+const SE3* ObjectTracker::fused_output(int track_id) const {
+  const auto it = results_.find(track_id);
+  return it != results_.end() && it->second.T_wo_output ? &*it->second.T_wo_output : nullptr;
+}
+
 void ObjectTracker::fuse_outputs(const SE3& T_cw) {
   const SE3 T_wc = T_cw.inverse();
   for (auto& [track_id, r] : results_) {

@@ -139,6 +139,11 @@ class ObjectTracker {
 
   /// The last frame's per-object results, by track id.
   const std::map<int, ObjectFrameResult>& last_results() const { return results_; }
+  /// The last frame's reported pose of the object when fuse_outputs fused one (T_wo_output),
+  /// else null: the object's own T_wo is reported.
+  const SE3* fused_output(int track_id) const;
+  /// Whether the object's velocity has been measured (two measured estimates so far).
+  bool velocity_known(int track_id) const { return velocity_known_.count(track_id) > 0; }
   long last_frame_id() const { return frame_id_; }
   /// Points created by the last process_keyframe.
   int last_created_points() const { return created_points_; }
