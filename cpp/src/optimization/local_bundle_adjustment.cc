@@ -31,6 +31,11 @@ struct Observation {
   bool stereo = false;     // ORB-SLAM's stereo residual: a depth and a virtual baseline
   double chi2 = 0.0;
   bool valid = true;
+  // Set by bind(): the parameter blocks, the point's slot, and the residual.
+  double* pose = nullptr;
+  double* point = nullptr;
+  int point_slot = -1;
+  std::unique_ptr<ceres::CostFunction> cost;
 };
 
 // Thread mode: stops a solve once a newer keyframe is queued. SOLVER_TERMINATE_SUCCESSFULLY
@@ -59,7 +64,8 @@ class LocalBa {
   LocalBa(const Config& config, Map& map, ObjectMap* objects)
       : config_(config), map_(map), objects_(objects),
         bf_(config.camera.fx() * config.virtual_baseline),
-        use_depth_(config.mode != Mode::kMono && bf_ > 0.0) {}
+        use_depth_(config.mode != Mode::kMono && bf_ > 0.0),
+        mono_loss_(std::sqrt(kChi2TwoDof)), stereo_loss_(std::sqrt(kChi2ThreeDof)) {}
 
   // The window's points, the fixed second ring, the observations and the gauge; false when
   // nothing is free.
@@ -67,7 +73,9 @@ class LocalBa {
                LocalBaResult& result);
   // Parameters live in two arrays in id order (camera poses, then object poses; background
   // points, then foreground points): Ceres orders the blocks of an elimination group by
-  // address, so this keeps the solve independent of where the allocator puts them.
+  // address, so this keeps the solve independent of where the allocator puts them. Each
+  // observation gets its blocks and its cost function, which every solve and chi-square test
+  // reuses (the problems own none of their cost and loss functions).
   void bind();
   // True when `abort` stopped it.
   bool solve(bool robust, int iterations, const std::atomic<bool>* abort);
@@ -80,9 +88,9 @@ class LocalBa {
   double* point_of(long pid) { return &point_storage_[3 * point_slot_.at(pid)]; }
   // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
   static bool is_stereo(const Observation& o) { return o.stereo; }
-  ceres::CostFunction* cost_of(const Observation& o) const;
-  // chi2 of an observation at the current parameters (infinity when behind the camera).
-  double chi2_of(const Observation& o);
+  std::unique_ptr<ceres::CostFunction> cost_of(const Observation& o) const;
+  // chi2 of a bound observation at the current parameters (infinity when behind the camera).
+  static double chi2_of(const Observation& o);
 
   const Config& config_;
   Map& map_;
@@ -96,6 +104,7 @@ class LocalBa {
   std::unique_ptr<ObjectBundleAdjustment> fg_;
   std::map<long, int> pose_slot_, point_slot_;
   std::vector<double> pose_storage_, point_storage_;
+  ceres::HuberLoss mono_loss_, stereo_loss_;
 };
 
 bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
@@ -132,12 +141,14 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
     for (const auto& [kf_id, index] : mp->observations()) {
       if (!local_.count(kf_id) && !fixed_.count(kf_id)) continue;
       const Frame& f = map_.keyframe(kf_id)->frame();
-      Observation o{kf_id, pid, index};
+      Observation& o = obs_.emplace_back();
+      o.kf_id = kf_id;
+      o.point_id = pid;
+      o.index = index;
       o.uv = f.uv(index);
       o.inv_sigma = std::sqrt(f.inv_sigma2(index));
       o.stereo = use_depth_ && f.has_depth(index);
       if (o.stereo) o.depth = f.depth(index);
-      obs_.push_back(o);
     }
   }
   // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
@@ -188,24 +199,30 @@ void LocalBa::bind() {
     p = mp->p_w();
     ++k;
   }
+  for (auto& o : obs_) {
+    o.pose = pose_of(o.kf_id);
+    o.point_slot = point_slot_.at(o.point_id);
+    o.point = &point_storage_[3 * o.point_slot];
+    o.cost = cost_of(o);
+  }
   if (fg_) {
     fg_->bind(&pose_storage_[7 * n_cameras], &point_storage_[3 * points_.size()],
               [this](long kf_id) { return pose_of(kf_id); });
   }
 }
 
-ceres::CostFunction* LocalBa::cost_of(const Observation& o) const {
+std::unique_ptr<ceres::CostFunction> LocalBa::cost_of(const Observation& o) const {
   if (o.stereo) {
-    return DepthReprojectionError::Create(config_.camera, o.uv, o.depth, bf_, o.inv_sigma);
+    return std::make_unique<DepthReprojectionError>(config_.camera, o.uv, o.depth, bf_,
+                                                    o.inv_sigma);
   }
-  return ReprojectionError::Create(config_.camera, o.uv, o.inv_sigma);
+  return std::make_unique<ReprojectionError>(config_.camera, o.uv, o.inv_sigma);
 }
 
 double LocalBa::chi2_of(const Observation& o) {
-  std::unique_ptr<ceres::CostFunction> cost(cost_of(o));
-  const double* params[2] = {pose_of(o.kf_id), point_of(o.point_id)};
+  const double* params[2] = {o.pose, o.point};
   double r[3] = {0.0, 0.0, 0.0};
-  if (!cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
+  if (!o.cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
   return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
 }
 
@@ -213,28 +230,30 @@ bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort)
   if (iterations <= 0) return false;  // ba_iterations_refine 0: ORB-SLAM3's single round
   ceres::Problem::Options popts;
   popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popts.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popts.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(popts);
   SE3Manifold manifold;
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  std::set<long> used_points, used_poses;
+  std::vector<char> point_used(points_.size(), 0);
+  std::set<long> used_poses;
   for (const auto& o : obs_) {
     if (!o.valid) continue;
     ceres::LossFunction* loss = nullptr;
-    if (robust) {
-      loss = new ceres::HuberLoss(std::sqrt(is_stereo(o) ? kChi2ThreeDof : kChi2TwoDof));
-    }
-    double* pose = pose_of(o.kf_id);
-    double* point = point_of(o.point_id);
-    problem.AddResidualBlock(cost_of(o), loss, pose, point);
+    if (robust) loss = is_stereo(o) ? &stereo_loss_ : &mono_loss_;
+    problem.AddResidualBlock(o.cost.get(), loss, o.pose, o.point);
     if (used_poses.insert(o.kf_id).second) {
-      problem.SetManifold(pose, &manifold);
-      if (constant_.count(o.kf_id)) problem.SetParameterBlockConstant(pose);
-      ordering->AddElementToGroup(pose, 1);
+      problem.SetManifold(o.pose, &manifold);
+      if (constant_.count(o.kf_id)) problem.SetParameterBlockConstant(o.pose);
+      ordering->AddElementToGroup(o.pose, 1);
     }
-    if (used_points.insert(o.point_id).second) ordering->AddElementToGroup(point, 0);
+    if (!point_used[o.point_slot]) {
+      point_used[o.point_slot] = 1;
+      ordering->AddElementToGroup(o.point, 0);
+    }
   }
   if (fg_) {
-    fg_->add_residuals(problem, &manifold, *ordering, robust);
+    fg_->add_residuals(problem, &manifold, *ordering, robust ? &mono_loss_ : nullptr);
     for (long id : fg_->camera_keyframes()) {
       double* pose = pose_of(id);
       if (!used_poses.insert(id).second || !problem.HasParameterBlock(pose)) continue;

@@ -187,7 +187,7 @@ void ObjectBundleAdjustment::collect(const KeyFrame& kf) {
       const int point = static_cast<int>(points_.size());
       points_.push_back({track_id, pid});
       for (const auto& [kf_id, index] : seen) {
-        Observation o;
+        Observation& o = observations_.emplace_back();
         o.pose = pose_index.at(kf_id);
         o.point = point;
         o.kf_id = kf_id;
@@ -195,7 +195,6 @@ void ObjectBundleAdjustment::collect(const KeyFrame& kf) {
         const Frame& f = map_.keyframe(kf_id)->frame();
         o.uv = f.uv(index);
         o.inv_sigma = std::sqrt(f.inv_sigma2(index));
-        observations_.push_back(o);
       }
     }
     object_ids_.push_back(track_id);
@@ -230,29 +229,29 @@ void ObjectBundleAdjustment::bind(double* pose_storage, double* point_storage,
   }
   for (auto& o : observations_) {
     o.camera = poses_[o.pose].held ? identity_camera_ : camera_pose_(o.kf_id);
+    o.cost = std::make_unique<ObjectReprojectionError>(config_.camera, o.uv, o.inv_sigma);
     o.valid = std::isfinite(chi2_of(o));
   }
 }
 
-ceres::CostFunction* ObjectBundleAdjustment::cost_of(const Observation& o) const {
-  return ObjectReprojectionError::Create(config_.camera, o.uv, o.inv_sigma);
-}
-
 double ObjectBundleAdjustment::chi2_of(const Observation& o) const {
-  std::unique_ptr<ceres::CostFunction> cost(cost_of(o));
   const double* params[3] = {o.camera, poses_[o.pose].params, points_[o.point].params};
   double r[2] = {0.0, 0.0};
-  if (!cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
+  if (!o.cost->Evaluate(params, r, nullptr)) return std::numeric_limits<double>::infinity();
   return r[0] * r[0] + r[1] * r[1];
+}
+
+ceres::CostFunction* ObjectBundleAdjustment::keep(ceres::CostFunction* prior) {
+  priors_.emplace_back(prior);
+  return prior;
 }
 
 void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manifold* manifold,
                                            ceres::ParameterBlockOrdering& ordering,
-                                           bool robust) const {
+                                           ceres::LossFunction* loss) {
   for (const auto& o : observations_) {
     if (!o.valid) continue;
-    ceres::LossFunction* loss = robust ? new ceres::HuberLoss(std::sqrt(kChi2TwoDof)) : nullptr;
-    problem.AddResidualBlock(cost_of(o), loss, o.camera, poses_[o.pose].params,
+    problem.AddResidualBlock(o.cost.get(), loss, o.camera, poses_[o.pose].params,
                              points_[o.point].params);
   }
   if (config_.object_ba_detection_prior) {
@@ -260,7 +259,7 @@ void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manif
                                              config_.object_prior_sigma_rotation);
     for (const auto& b : poses_) {
       if (b.held || !b.has_detection || !problem.HasParameterBlock(b.params)) continue;
-      problem.AddResidualBlock(SE3PriorError::Create(b.T_det, S), nullptr, b.params);
+      problem.AddResidualBlock(keep(SE3PriorError::Create(b.T_det, S)), nullptr, b.params);
     }
   }
   if (config_.object_ba_smoothness_prior) {
@@ -274,8 +273,8 @@ void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manif
           !problem.HasParameterBlock(c.params)) {
         continue;
       }
-      problem.AddResidualBlock(ConstantVelocityError::Create(S), nullptr, a.params, b.params,
-                               c.params);
+      problem.AddResidualBlock(keep(ConstantVelocityError::Create(S)), nullptr, a.params,
+                               b.params, c.params);
     }
   }
   if (problem.HasParameterBlock(identity_camera_)) {

@@ -40,6 +40,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <vector>
 
 #include <ceres/ceres.h>
@@ -119,11 +120,13 @@ class ObjectBundleAdjustment {
   /// that fail to evaluate (a point behind a camera) as not valid.
   void bind(double* pose_storage, double* point_storage,
             const std::function<double*(long)>& camera_pose);
-  /// Adds the valid e_fg residuals (Huber when `robust`) and the priors. The object's blocks
-  /// get `manifold` (poses), constancy (held poses) and their elimination group in `ordering`
-  /// (points 0, poses 1); the camera blocks are the caller's.
+  /// Adds the valid e_fg residuals (with `loss`, null for none) and the priors to `problem`,
+  /// which must take ownership of no cost or loss function: this object owns its cost
+  /// functions until it is destroyed. The object's blocks get `manifold` (poses), constancy
+  /// (held poses) and their elimination group in `ordering` (points 0, poses 1); the camera
+  /// blocks are the caller's.
   void add_residuals(ceres::Problem& problem, ceres::Manifold* manifold,
-                     ceres::ParameterBlockOrdering& ordering, bool robust) const;
+                     ceres::ParameterBlockOrdering& ordering, ceres::LossFunction* loss);
   /// Marks the observations with chi2 > 5.991 (or failing) as not valid; with `reset`, first
   /// marks every observation valid.
   void classify(bool reset);
@@ -161,9 +164,11 @@ class ObjectBundleAdjustment {
     double inv_sigma = 1.0;
     double* camera = nullptr;
     bool valid = true;
+    std::unique_ptr<ceres::CostFunction> cost;  ///< set by bind
   };
-  ceres::CostFunction* cost_of(const Observation& o) const;
   double chi2_of(const Observation& o) const;
+  /// Owns a prior's cost function for the object's lifetime and returns it.
+  ceres::CostFunction* keep(ceres::CostFunction* prior);
 
   const Config& config_;
   const Map& map_;
@@ -176,6 +181,7 @@ class ObjectBundleAdjustment {
   std::vector<PointBlock> points_;
   std::vector<Observation> observations_;
   std::vector<int> object_ids_;  ///< track ids of the objects in the problem, ascending
+  std::vector<std::unique_ptr<ceres::CostFunction>> priors_;  ///< of every add_residuals
   ObjectBaStats stats_;
 };
 
