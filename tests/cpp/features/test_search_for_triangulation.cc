@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -72,6 +74,93 @@ TEST(SearchForTriangulation, KeepsEpipolarMatchesAndRejectsCloserDecoysOffTheLin
   const Eigen::Vector2d at_first(kp2[0].pt.x, kp2[0].pt.y);
   const auto near = search_for_triangulation(kp1, d1, {0}, kp2, d2, c2, F21, at_first);
   EXPECT_TRUE(near.empty());
+}
+
+
+// Every pair tested in candidates2's order, the first nearest kept: the definition that the
+// grid-bucketed search must reproduce exactly, rotation check included.
+std::vector<DescriptorMatch> brute_force_reference(
+    const std::vector<cv::KeyPoint>& kp1, const cv::Mat& d1, const std::vector<int>& c1,
+    const std::vector<cv::KeyPoint>& kp2, const cv::Mat& d2, const std::vector<int>& c2,
+    const Eigen::Matrix3d& F21, const Eigen::Vector2d& epipole,
+    const TriangulationSearchParams& params) {
+  std::vector<DescriptorMatch> matches;
+  std::vector<std::uint8_t> taken(kp2.size(), 0);
+  for (int i1 : c1) {
+    const Eigen::Vector3d line = F21 * Eigen::Vector3d(kp1[i1].pt.x, kp1[i1].pt.y, 1.0);
+    const double norm2 = line.x() * line.x() + line.y() * line.y();
+    int best = params.max_distance + 1, best_i2 = -1;
+    for (int i2 : c2) {
+      if (taken[i2]) continue;
+      const cv::KeyPoint& k2 = kp2[i2];
+      const double scale = std::pow(params.scale_factor, k2.octave);
+      const double ex = epipole.x() - k2.pt.x, ey = epipole.y() - k2.pt.y;
+      if (ex * ex + ey * ey < params.min_epipole_distance2 * scale) continue;
+      const double num = line.x() * k2.pt.x + line.y() * k2.pt.y + line.z();
+      if (num * num / norm2 >= params.epipolar_chi2 * scale * scale) continue;
+      const int dist = hamming_distance(d1.ptr<std::uint8_t>(i1), d2.ptr<std::uint8_t>(i2));
+      if (dist > params.max_distance || dist >= best) continue;
+      best = dist;
+      best_i2 = i2;
+    }
+    if (best_i2 < 0) continue;
+    taken[best_i2] = 1;
+    matches.push_back({i1, best_i2, best});
+  }
+  if (params.check_orientation) matches = filter_by_rotation(matches, kp1, kp2);
+  std::sort(matches.begin(), matches.end(),
+            [](const DescriptorMatch& a, const DescriptorMatch& b) { return a.query < b.query; });
+  return matches;
+}
+
+TEST(SearchForTriangulation, EqualsTheBruteForceDefinitionInForwardMotion) {
+  // KITTI-like: 1242x375, forward motion with a turn, so the epipole lies inside the image and
+  // the epipolar lines run in every direction. Descriptors are few prototypes with 0-3 bits
+  // flipped, so that many pairs tie on distance and the tie rule is exercised.
+  const Eigen::Matrix3d K =
+      (Eigen::Matrix3d() << 718.9, 0, 607.2, 0, 718.9, 185.2, 0, 0, 1).finished();
+  const Eigen::Matrix3d R21 = SO3::exp(Eigen::Vector3d(0.01, 0.05, -0.02)).matrix();
+  const Eigen::Vector3d t21(0.1, -0.05, -1.0);
+  const Eigen::Matrix3d F21 = K.inverse().transpose() * SO3::hat(t21) * R21 * K.inverse();
+  const Eigen::Vector3d e = K * t21;  // view 1's centre in view 2 (behind it, but on every line)
+  const Eigen::Vector2d epipole(e.x() / e.z(), e.y() / e.z());
+  cv::RNG rng(11);
+  cv::Mat prototypes(6, 32, CV_8UC1);
+  rng.fill(prototypes, cv::RNG::UNIFORM, 0, 256);
+  auto make = [&](int n, std::vector<cv::KeyPoint>& kps, cv::Mat& desc) {
+    desc.create(n, 32, CV_8UC1);
+    for (int i = 0; i < n; ++i) {
+      const int octave = rng.uniform(0, 8);
+      kps.emplace_back(rng.uniform(0.0f, 1242.0f), rng.uniform(0.0f, 375.0f), 31.0f,
+                       rng.uniform(0.0f, 360.0f), 0.0f, octave);
+      flip(prototypes.row(rng.uniform(0, 6)), rng.uniform(0, 4)).copyTo(desc.row(i));
+    }
+  };
+  std::vector<cv::KeyPoint> kp1, kp2;
+  cv::Mat d1, d2;
+  make(700, kp1, d1);
+  make(900, kp2, d2);
+  std::vector<int> c1, c2;
+  for (int i = 0; i < 700; i += 1 + i % 3) c1.push_back(i);
+  for (int j = 0; j < 900; ++j) {
+    if (j % 5 != 2) c2.push_back(j);
+  }
+  for (const bool rotation : {false, true}) {
+    for (const double chi2 : {3.84, 40.0}) {
+      TriangulationSearchParams params;
+      params.check_orientation = rotation;
+      params.epipolar_chi2 = chi2;
+      const auto got = search_for_triangulation(kp1, d1, c1, kp2, d2, c2, F21, epipole, params);
+      const auto want = brute_force_reference(kp1, d1, c1, kp2, d2, c2, F21, epipole, params);
+      ASSERT_GT(want.size(), 20u) << "the case must match something";
+      ASSERT_EQ(got.size(), want.size()) << "rotation " << rotation << ", chi2 " << chi2;
+      for (size_t k = 0; k < got.size(); ++k) {
+        EXPECT_EQ(got[k].query, want[k].query);
+        EXPECT_EQ(got[k].train, want[k].train);
+        EXPECT_EQ(got[k].distance, want[k].distance);
+      }
+    }
+  }
 }
 
 }  // namespace
