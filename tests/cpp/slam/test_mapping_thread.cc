@@ -76,15 +76,17 @@ TEST(MappingThread, TracksWithinTwiceTheInlineError) {
 TEST(MappingThread, NewKeyframesInterruptTheBundleAdjustment) {
   // Many iterations, and every frame a keyframe candidate (fps 1: ORB-SLAM's c1a, "a second
   // since the last keyframe", holds at every frame): the BAs outlast the steps.
-  // Whether a keyframe lands during a solve is timing, so up to five runs (measured: one or
-  // two of five or six BAs interrupted per run, none in about one run of five).
+  // Whether a keyframe lands during a solve is timing, so up to twenty runs. At Config's
+  // tolerance a solve stopped within a few steps and one ASan+UBSan CI run saw no interruption
+  // in five; at 1e-12, 6 of 6 release and 3 of 3 ASan+UBSan tries interrupted in their first.
   Config c = thread_config();
   c.ba_iterations_robust = 200;
   c.ba_iterations_refine = 200;
+  c.ba_function_tolerance = 1e-12;
   c.keyframe_ratio = 1.0;
   c.fps = 1.0;
   int interrupted = 0;
-  for (int run = 0; run < 5 && interrupted == 0; ++run) {
+  for (int run = 0; run < 20 && interrupted == 0; ++run) {
     System system(c);
     int keyframes = 0;
     for (int k = 0; k < kFrames; ++k) keyframes += system.step(sliding_frame(k)).is_keyframe;
@@ -96,7 +98,7 @@ TEST(MappingThread, NewKeyframesInterruptTheBundleAdjustment) {
     std::printf("interrupt: %d keyframes, %d aborted, %d skipped, ATE %.4f m\n", st.keyframes,
                 st.aborted_bas, st.skipped_bas, camera_ate(system));
   }
-  EXPECT_GT(interrupted, 0) << "five runs, no BA interrupted";
+  EXPECT_GT(interrupted, 0) << "twenty runs, no BA interrupted";
 }
 
 TEST(MappingThread, SaveWaitsForTheMapperAndTheCopyContinues) {
