@@ -262,14 +262,18 @@ def test_options_are_checked(sequence: Sequence) -> None:
 
 def test_split_threads_follows_the_measured_costs() -> None:
     names = ["maskrcnn", "dd3d", "bts"]
-    for total in (3, 4, 8, 16, 64):
+    for total in (4, 8, 16, 64):
         split = split_threads(names, total)
         assert sum(split.values()) == total and min(split.values()) >= 1
         # each network's share of the threads within one thread of its share of the cost
         whole = sum(NETWORK_COST[n] for n in names)
         for n in names:
             assert abs(split[n] - total * NETWORK_COST[n] / whole) <= 1.0, (total, split)
-    assert split_threads(names, 2) == {n: 1 for n in names}  # fewer cores than networks
+    # No more cores than networks: each network may use them all while the others wait.
+    assert split_threads(names, 3) == {n: 3 for n in names}
+    assert split_threads(names, 2) == {n: 2 for n in names}
+    assert split_threads(["maskrcnn", "bts"], 2) == {"maskrcnn": 2, "bts": 2}
+    assert split_threads(["bts"], 1) == {"bts": 1}
     assert split_threads(["dd3d"], 6) == {"dd3d": 6}
     assert split_threads([], 4) == {}
     with pytest.raises(ValueError, match="threads"):

@@ -38,14 +38,18 @@ def split_threads(
     ``cost`` (default :data:`NETWORK_COST`), at least one each, so that on a machine with
     enough cores every network takes about the same wall time per frame.
 
-    On a machine with fewer cores than networks each gets one thread and the operating system
-    shares the cores (more threads than cores would only add switching).
+    With no more cores than networks, every network gets all ``total`` threads and the
+    operating system shares the cores. A network waiting for the engine then leaves its cores
+    to the others: on 2 cores this gave 1.5-1.8x (two networks) and 1.1-1.3x (three) the frame
+    rate of one thread each (docs/experiments.md, "Neural pipeline").
     """
     if not names:
         return {}
     total = (os.cpu_count() or 1) if total is None else int(total)
     if total < 1:
         raise ValueError(f"threads: expected a positive total, got {total}")
+    if total <= len(names):
+        return {n: total for n in names}
     weights = {n: float((cost or NETWORK_COST).get(n, 1.0)) for n in names}
     out = {n: 1 for n in names}
     # Largest-remainder on the threads beyond the first of each: the slowest network first.
