@@ -43,7 +43,11 @@ SPEC: dict[str, Any] = {
 
 
 class Killer(threading.Thread):
-    """Kills, once, the worker of the first run task that has started and not finished."""
+    """Kills, once, the worker of the first run task caught inside its frame loop.
+
+    The loop starts once ``run_loader`` has made ``out/`` and ends before it writes
+    ``trajectory.txt``; a fixed delay instead missed a 10-frame run that had already finished.
+    """
 
     def __init__(self, cache: Cache) -> None:
         super().__init__(daemon=True)
@@ -54,15 +58,17 @@ class Killer(threading.Thread):
     def run(self) -> None:
         while not self.stop.is_set():
             for info in self.cache.root.glob("run/*.partial-*/worker.json"):
-                key = info.parent.name.split(".partial-")[0]
-                time.sleep(0.5)  # into the task: past its imports, inside the run
-                if self.cache.done(key):
+                out = info.parent / "out"
+                if not out.is_dir() or (out / "trajectory.txt").exists():
                     continue
-                pid = json.loads(info.read_text())["pid"]
+                try:
+                    pid = json.loads(info.read_text())["pid"]
+                except FileNotFoundError:  # finished and moved into place meanwhile
+                    continue
                 os.kill(pid, signal.SIGKILL)
-                self.killed = {"key": key, "pid": pid}
+                self.killed = {"key": info.parent.name.split(".partial-")[0], "pid": pid}
                 return
-            time.sleep(0.05)
+            time.sleep(0.002)
 
 
 def test_a_killed_worker_task_is_retried_on_a_two_node_cluster(
