@@ -1710,9 +1710,10 @@ def optimize_pose(
     robust_passes: typing.SupportsInt | typing.SupportsIndex = 3,
     reset_each_pass: bool = True,
     min_inliers: typing.SupportsInt | typing.SupportsIndex = 10,
+    use_ceres: bool = False,
 ) -> PoseOptimizationResult:
     """
-    ORB-SLAM's pose-only optimisation in Ceres: T_cw (world -> camera) from pixels uv (N, 2) of world points points_w (N, 3), weights inv_sigma2 (N,) = 1/sigma^2 of each keypoint's pyramid level (default 1). Huber loss (delta sqrt(5.991)) in the first robust_passes passes; after each pass correspondences with chi2 > chi2_threshold are outliers for the next (re-tested every pass). Runs without the GIL.
+    ORB-SLAM's pose-only optimisation: T_cw (world -> camera) from pixels uv (N, 2) of world points points_w (N, 3), weights inv_sigma2 (N,) = 1/sigma^2 of each keypoint's pyramid level (default 1). Huber loss (delta sqrt(5.991)) in the first robust_passes passes; after each pass correspondences with chi2 > chi2_threshold are outliers for the next (re-tested every pass). Each pass is a dense 6-dof Levenberg-Marquardt, or Ceres' with use_ceres=True (the same step rules and minimum, slower). Runs without the GIL.
     """
 
 def pose_to_box3d(T_co: typing.Any, dims: typing.Any) -> numpy.typing.NDArray[numpy.float64]:

@@ -80,3 +80,15 @@ def test_too_few_and_bad_arguments(cam: PinholeCamera) -> None:
     with pytest.raises(ValueError, match="passes"):
         optimize_pose(cam, T_cw, uv, points_w, passes=0)
     assert octave_inv_sigma2(2) == pytest.approx(1.0 / 1.2**4)
+
+
+def test_the_built_in_solver_gives_ceres_pose_and_inliers(cam: PinholeCamera) -> None:
+    T_cw, uv, points_w, inv_sigma2, _ = _scene(cam, 800, 0.25, 3)
+    T_init = T_cw * SE3.exp(np.array([0.3, -0.2, 0.4, 0.05, -0.04, 0.03]))
+    ours = optimize_pose(cam, T_init, uv, points_w, inv_sigma2)
+    ceres = optimize_pose(cam, T_init, uv, points_w, inv_sigma2, use_ceres=True)
+    assert ours.success and ceres.success
+    np.testing.assert_array_equal(ours.inliers, ceres.inliers)
+    assert ours.iterations == ceres.iterations
+    np.testing.assert_allclose(ours.T_cw.matrix(), ceres.T_cw.matrix(), rtol=0, atol=1e-10)
+    assert _errors(T_cw, ours.T_cw)[0] < 0.03

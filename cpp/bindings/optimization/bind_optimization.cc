@@ -26,7 +26,8 @@ struct PyPoseResult {
 PyPoseResult optimize_pose(const PinholeCamera& camera, const SE3& T_cw_init, py::handle uv,
                            py::handle points_w, py::handle inv_sigma2, int passes,
                            int iterations_per_pass, double chi2_threshold, double huber_delta,
-                           int robust_passes, bool reset_each_pass, int min_inliers) {
+                           int robust_passes, bool reset_each_pass, int min_inliers,
+                           bool use_ceres) {
   py::array_t<double> uv_a = require_array(uv, "uv", {-1, 2}, "(N, 2)");
   py::array_t<double> p_a =
       require_array(points_w, "points_w", {uv_a.shape(0), 3}, "(N, 3) with N = len(uv)");
@@ -51,6 +52,7 @@ PyPoseResult optimize_pose(const PinholeCamera& camera, const SE3& T_cw_init, py
   o.robust_passes = robust_passes;
   o.reset_each_pass = reset_each_pass;
   o.min_inliers = min_inliers;
+  o.use_ceres = use_ceres;
   const PoseOptimizer opt(camera, o);  // std::invalid_argument -> ValueError
   PoseOptimizationResult r;
   {
@@ -90,12 +92,14 @@ void BindOptimization(py::module_& m) {
         py::arg("passes") = d.passes, py::arg("iterations_per_pass") = d.iterations_per_pass,
         py::arg("chi2_threshold") = d.chi2_threshold, py::arg("huber_delta") = d.huber_delta,
         py::arg("robust_passes") = d.robust_passes, py::arg("reset_each_pass") = d.reset_each_pass,
-        py::arg("min_inliers") = d.min_inliers,
-        "ORB-SLAM's pose-only optimisation in Ceres: T_cw (world -> camera) from pixels uv (N, 2) "
+        py::arg("min_inliers") = d.min_inliers, py::arg("use_ceres") = d.use_ceres,
+        "ORB-SLAM's pose-only optimisation: T_cw (world -> camera) from pixels uv (N, 2) "
         "of world points points_w (N, 3), weights inv_sigma2 (N,) = 1/sigma^2 of each keypoint's "
         "pyramid level (default 1). Huber loss (delta sqrt(5.991)) in the first robust_passes "
         "passes; after each pass correspondences with chi2 > chi2_threshold are outliers for "
-        "the next (re-tested every pass). Runs without the GIL.");
+        "the next (re-tested every pass). Each pass is a dense 6-dof Levenberg-Marquardt, or "
+        "Ceres' with use_ceres=True (the same step rules and minimum, slower). Runs without the "
+        "GIL.");
   m.def("octave_inv_sigma2", &octave_inv_sigma2, py::arg("octave"),
         py::arg("scale_factor") = 1.2,
         "1 / sigma^2 of a keypoint of pyramid level `octave`, sigma = scale_factor^octave.");

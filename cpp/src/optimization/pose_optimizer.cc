@@ -8,10 +8,67 @@
 
 #include <ceres/ceres.h>
 
+#include "motslam/optimization/pose_levenberg_marquardt.h"
 #include "motslam/optimization/reprojection_error.h"
 #include "motslam/optimization/se3_manifold.h"
 
 namespace motslam {
+
+namespace {
+
+// One pass solved by Ceres: the reference the built-in solver is checked against, and the
+// solver of map files written before it (Config::pose_optimizer_ceres).
+class CeresPass {
+ public:
+  CeresPass(const PinholeCamera& camera, const PoseOptimizerOptions& options,
+            const std::vector<PoseCorrespondence>& correspondences) {
+    if (!options.use_ceres) return;
+    costs_.resize(correspondences.size());
+    for (size_t i = 0; i < correspondences.size(); ++i) {
+      const PoseCorrespondence& c = correspondences[i];
+      const double inv_sigma = std::sqrt(c.inv_sigma2);
+      costs_[i].reset(options.use_autodiff
+                          ? PoseOnlyReprojectionErrorAutoDiff::Create(camera, c.uv, c.p_w, inv_sigma)
+                          : PoseOnlyReprojectionError::Create(camera, c.uv, c.p_w, inv_sigma));
+    }
+    solver_options_.minimizer_type = ceres::TRUST_REGION;
+    solver_options_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver_options_.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    solver_options_.max_num_iterations = options.iterations_per_pass;
+    solver_options_.num_threads = 1;
+    solver_options_.logging_type = ceres::SILENT;
+    solver_options_.minimizer_progress_to_stdout = false;
+    problem_options_.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options_.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options_.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  }
+
+  PoseLevenbergMarquardtResult solve(const SE3& start, const std::vector<int>& used,
+                                     double huber_delta) {
+    double x[SE3Manifold::kAmbient];
+    SE3Manifold::to_params(start, x);
+    ceres::Problem problem(problem_options_);
+    problem.AddParameterBlock(x, SE3Manifold::kAmbient, &manifold_);
+    ceres::HuberLoss huber(huber_delta > 0.0 ? huber_delta : 1.0);
+    ceres::LossFunction* loss = huber_delta > 0.0 ? &huber : nullptr;
+    for (int i : used) problem.AddResidualBlock(costs_[static_cast<size_t>(i)].get(), loss, x);
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options_, &problem, &summary);
+    PoseLevenbergMarquardtResult r;
+    r.usable = summary.IsSolutionUsable();
+    r.T_cw = r.usable ? SE3Manifold::from_params(x) : start;
+    r.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+    return r;
+  }
+
+ private:
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
+  SE3Manifold manifold_;
+  ceres::Solver::Options solver_options_;
+  ceres::Problem::Options problem_options_;
+};
+
+}  // namespace
 
 PoseOptimizer::PoseOptimizer(const PinholeCamera& camera, const PoseOptimizerOptions& options)
     : camera_(camera), options_(options) {
@@ -59,56 +116,32 @@ PoseOptimizationResult PoseOptimizer::optimize(
   }
   if (num_active < options_.min_inliers) return result;
 
-  std::vector<std::unique_ptr<ceres::CostFunction>> costs(n);
-  for (size_t i = 0; i < n; ++i) {
-    const PoseCorrespondence& c = correspondences[i];
-    const double inv_sigma = std::sqrt(c.inv_sigma2);
-    costs[i].reset(options_.use_autodiff
-                       ? PoseOnlyReprojectionErrorAutoDiff::Create(camera_, c.uv, c.p_w, inv_sigma)
-                       : PoseOnlyReprojectionError::Create(camera_, c.uv, c.p_w, inv_sigma));
-  }
-  ceres::HuberLoss huber(options_.huber_delta);
-  SE3Manifold manifold;
-
-  ceres::Solver::Options solver_options;
-  solver_options.minimizer_type = ceres::TRUST_REGION;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  solver_options.max_num_iterations = options_.iterations_per_pass;
-  solver_options.num_threads = 1;
-  solver_options.logging_type = ceres::SILENT;
-  solver_options.minimizer_progress_to_stdout = false;
-
-  ceres::Problem::Options problem_options;
-  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-
+  CeresPass ceres_pass(camera_, options_, correspondences);
   SE3 current = T_cw_init;
   bool ok = true;
+  std::vector<int> used;
+  used.reserve(n);
   for (int pass = 0; pass < options_.passes; ++pass) {
     const SE3 start = options_.reset_each_pass ? T_cw_init : current;
-    double x[SE3Manifold::kAmbient];
-    SE3Manifold::to_params(start, x);
-    ceres::Problem problem(problem_options);
-    problem.AddParameterBlock(x, SE3Manifold::kAmbient, &manifold);
-    ceres::LossFunction* loss = pass < options_.robust_passes ? &huber : nullptr;
-    int added = 0;
+    used.clear();
     for (size_t i = 0; i < n; ++i) {
       // An inlier at `current` may lie behind the camera at `start` (reset): leave it out.
-      if (!active[i] || !std::isfinite(chi2(start, correspondences[i]))) continue;
-      problem.AddResidualBlock(costs[i].get(), loss, x);
-      ++added;
+      if (active[i] && std::isfinite(chi2(start, correspondences[i]))) {
+        used.push_back(static_cast<int>(i));
+      }
     }
-    if (added < options_.min_inliers) break;
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options, &problem, &summary);
-    if (!summary.IsSolutionUsable()) {
+    if (static_cast<int>(used.size()) < options_.min_inliers) break;
+    const double huber = pass < options_.robust_passes ? options_.huber_delta : 0.0;
+    const PoseLevenbergMarquardtResult solved =
+        options_.use_ceres ? ceres_pass.solve(start, used, huber)
+                           : solve_pose_levenberg_marquardt(camera_, start, correspondences, used,
+                                                            huber, options_.iterations_per_pass);
+    if (!solved.usable) {
       ok = false;
       break;
     }
-    current = SE3Manifold::from_params(x);
-    result.iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+    current = solved.T_cw;
+    result.iterations += solved.iterations;
     ++result.passes_run;
 
     num_active = 0;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <ceres/ceres.h>
@@ -148,6 +149,7 @@ TEST(PoseOptimizer, ContinuingPassesAndAutoDiffAgree) {
   PoseOptimizerOptions cont;
   cont.reset_each_pass = false;
   PoseOptimizerOptions ad;
+  ad.use_ceres = true;
   ad.use_autodiff = true;
   const PoseOptimizationResult a = PoseOptimizer(kitti()).optimize(init, s.corr);
   const PoseOptimizationResult b = PoseOptimizer(kitti(), cont).optimize(init, s.corr);
@@ -199,15 +201,58 @@ TEST(PoseOptimizer, TooFewCorrespondencesAndBadInput) {
   EXPECT_THROW(PoseOptimizer(kitti(), o), std::invalid_argument);
 }
 
-// 1000 correspondences, as in tracking: accuracy, and time of analytic against automatic
-// Jacobians (printed).
+// The built-in solver against Ceres on the same passes (the reference: the same residuals,
+// manifold and step rules), over settings that exercise the robust and plain passes, the
+// iteration cap, continuing passes and a start far off.
+TEST(PoseOptimizer, BuiltInSolverMatchesCeres) {
+  struct Case {
+    int n;
+    double outliers, dt, dr_deg;
+    int passes, robust, iterations;
+    bool reset;
+  };
+  const Case cases[] = {{300, 0.2, 0.3, 3.0, 4, 3, 10, true},  {1000, 0.3, 1.0, 8.0, 4, 3, 10, true},
+                        {200, 0.0, 0.1, 1.0, 1, 0, 10, true},  {300, 0.2, 0.3, 3.0, 8, 7, 1, false},
+                        {500, 0.1, 2.0, 15.0, 4, 4, 30, true}, {60, 0.2, 0.3, 3.0, 4, 3, 3, false}};
+  double worst_t = 0.0, worst_r = 0.0;
+  for (unsigned seed = 0; seed < 4; ++seed) {
+    for (const Case& c : cases) {
+      const Scene s = make_scene(c.n, c.outliers, 40 + seed);
+      std::mt19937 rng(80 + seed);
+      const SE3 init = perturb(s.T_cw, c.dt, c.dr_deg * kDeg, rng);
+      PoseOptimizerOptions o;
+      o.passes = c.passes;
+      o.robust_passes = c.robust;
+      o.iterations_per_pass = c.iterations;
+      o.reset_each_pass = c.reset;
+      const PoseOptimizationResult ours = PoseOptimizer(kitti(), o).optimize(init, s.corr);
+      o.use_ceres = true;
+      const PoseOptimizationResult ceres = PoseOptimizer(kitti(), o).optimize(init, s.corr);
+      SCOPED_TRACE("seed " + std::to_string(seed) + ", n " + std::to_string(c.n));
+      ASSERT_EQ(ours.success, ceres.success);
+      EXPECT_EQ(ours.inlier, ceres.inlier);
+      EXPECT_EQ(ours.passes_run, ceres.passes_run);
+      EXPECT_EQ(ours.iterations, ceres.iterations);
+      worst_t = std::max(worst_t, translation_error(ours.T_cw, ceres.T_cw));
+      worst_r = std::max(worst_r, rotation_error_deg(ours.T_cw, ceres.T_cw));
+    }
+  }
+  std::printf("[pose] built-in against Ceres over 24 problems: at most %.2e m, %.2e deg apart\n",
+              worst_t, worst_r);
+  EXPECT_LT(worst_t, 1e-10);  // measured 2.5e-15 m, 1.3e-14 deg: rounding only
+  EXPECT_LT(worst_r, 1e-9);
+}
+
+// 1000 correspondences, as in tracking: accuracy, and the time of the built-in solver against
+// Ceres with analytic and automatic Jacobians (printed).
 TEST(PoseOptimizer, ThousandCorrespondences) {
   const Scene s = make_scene(1000, 0.2, 9);
   std::mt19937 rng(10);
   const SE3 init = perturb(s.T_cw, 0.3, 3.0 * kDeg, rng);
-  for (bool autodiff : {false, true}) {
+  for (const char* solver : {"built-in", "ceres, analytic", "ceres, autodiff"}) {
     PoseOptimizerOptions o;
-    o.use_autodiff = autodiff;
+    o.use_ceres = solver[0] == 'c';
+    o.use_autodiff = std::string(solver) == "ceres, autodiff";
     const PoseOptimizer opt(kitti(), o);
     PoseOptimizationResult r;
     double ms = 1e30;  // the best of 5 runs: the machine is shared
@@ -221,9 +266,8 @@ TEST(PoseOptimizer, ThousandCorrespondences) {
     const FlagStats f = flag_stats(s, r);
     std::printf("[timing] PoseOptimizer 1000 correspondences (%s): %.2f ms, %d iterations, "
                 "error %.4f m %.4f deg, precision %.3f recall %.3f\n",
-                autodiff ? "autodiff" : "analytic", ms, r.iterations,
-                translation_error(s.T_cw, r.T_cw), rotation_error_deg(s.T_cw, r.T_cw),
-                f.precision, f.recall);
+                solver, ms, r.iterations, translation_error(s.T_cw, r.T_cw),
+                rotation_error_deg(s.T_cw, r.T_cw), f.precision, f.recall);
     EXPECT_LT(translation_error(s.T_cw, r.T_cw), 0.02);
     EXPECT_LT(rotation_error_deg(s.T_cw, r.T_cw), 0.05);
     EXPECT_GE(f.recall, 0.99);

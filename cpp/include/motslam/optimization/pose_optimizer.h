@@ -9,8 +9,10 @@
 // again by its chi-square at the new pose: chi2 = |uv - pi(K T_cw p_w)|^2 * inv_sigma2 greater
 // than Options::chi2_threshold (or a point not in front of the camera) is an outlier for the next
 // pass. Outliers are re-tested every pass and may come back. The Huber loss is used in the first
-// Options::robust_passes passes and dropped after. Levenberg-Marquardt on the normal equations
-// (DENSE_NORMAL_CHOLESKY, one 6-dof block), single-threaded and deterministic.
+// Options::robust_passes passes and dropped after. Each pass is a Levenberg-Marquardt solve on
+// the 6x6 normal equations, single-threaded and deterministic: the built-in one of
+// pose_levenberg_marquardt.h by default, or Ceres' (DENSE_NORMAL_CHOLESKY) with
+// Options::use_ceres, which follows the same step rules and is the reference in the tests.
 
 #include <vector>
 
@@ -41,7 +43,10 @@ struct PoseOptimizerOptions {
   /// Stop (keeping the last estimate and classification) when fewer inliers remain for the next
   /// pass; also the least number of correspondences to optimise at all.
   int min_inliers = 10;
-  bool use_autodiff = false;  ///< automatic instead of analytic Jacobians (for comparison)
+  /// Solve each pass with Ceres instead of the built-in dense solver: the same minimum at 3-5
+  /// times the cost (docs/experiments.md, "The pose-only solver").
+  bool use_ceres = false;
+  bool use_autodiff = false;  ///< with use_ceres: automatic instead of analytic Jacobians
 };
 
 struct PoseOptimizationResult {

@@ -1,0 +1,153 @@
+#include "motslam/optimization/pose_levenberg_marquardt.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+#include "motslam/optimization/cost_functions.h"
+#include "motslam/optimization/pose_optimizer.h"
+#include "motslam/optimization/se3_manifold.h"
+
+namespace motslam {
+namespace {
+
+// Ceres' defaults (Solver::Options and its LM strategy), which the reference solve runs with.
+constexpr double kInitialRadius = 1e4;
+constexpr double kMaxRadius = 1e16;
+constexpr double kMinRadius = 1e-32;
+constexpr double kMinDiagonal = 1e-6;
+constexpr double kMaxDiagonal = 1e32;
+constexpr double kMinRelativeDecrease = 1e-3;
+constexpr double kFunctionTolerance = 1e-6;
+constexpr double kGradientTolerance = 1e-10;
+constexpr double kParameterTolerance = 1e-8;
+constexpr int kMaxConsecutiveInvalidSteps = 5;
+
+using Matrix6 = Eigen::Matrix<double, 6, 6>;
+using Vector6 = Eigen::Matrix<double, 6, 1>;
+
+struct Residual {
+  Eigen::Vector2d uv;
+  Eigen::Vector3d p_w;
+  double inv_sigma;
+};
+
+// The cost 0.5 sum rho(|r|^2) at T_cw, with the Gauss-Newton matrix and gradient of the
+// loss-weighted residuals; false when a point is at or behind kMinReprojectionDepth.
+struct Linearization {
+  Matrix6 H = Matrix6::Zero();
+  Vector6 g = Vector6::Zero();
+  double cost = 0.0;
+};
+
+bool linearize(const PinholeCamera& cam, const SE3& T_cw, const std::vector<Residual>& residuals,
+               double huber_delta, Linearization& out) {
+  const Eigen::Matrix3d R = T_cw.rotation();
+  const Eigen::Vector3d& t = T_cw.translation();
+  const double delta2 = huber_delta * huber_delta;
+  Matrix6 H = Matrix6::Zero();
+  Vector6 g = Vector6::Zero();
+  double cost = 0.0;
+  for (const Residual& res : residuals) {
+    const Eigen::Vector3d p_c = R * res.p_w + t;
+    double r[2];
+    Eigen::Matrix<double, 2, 3> J_pc;
+    if (!detail::weighted_reprojection(cam, res.uv, res.inv_sigma, p_c, r, &J_pc)) return false;
+    const double s = r[0] * r[0] + r[1] * r[1];
+    double weight = 1.0;
+    if (huber_delta > 0.0 && s > delta2) {
+      const double norm = std::sqrt(s);
+      cost += 0.5 * (2.0 * huber_delta * norm - delta2);
+      weight = huber_delta / norm;
+    } else {
+      cost += 0.5 * s;
+    }
+    const Eigen::Matrix<double, 2, 6> J = pose_tangent_jacobian<2>(J_pc * R, res.p_w);
+    const Eigen::Map<const Eigen::Vector2d> rv(r);
+    H.noalias() += weight * (J.transpose() * J);
+    g.noalias() += weight * (J.transpose() * rv);
+  }
+  out.H = H;
+  out.g = g;
+  out.cost = cost;
+  return true;
+}
+
+// |x - y| and |x| over SE3Manifold's 7 ambient parameters, as Ceres' parameter tolerance reads.
+bool step_below_parameter_tolerance(const SE3& from, const SE3& to) {
+  double x[SE3Manifold::kAmbient], y[SE3Manifold::kAmbient];
+  SE3Manifold::to_params(from, x);
+  SE3Manifold::to_params(to, y);
+  const Eigen::Map<const Eigen::Matrix<double, SE3Manifold::kAmbient, 1>> xv(x), yv(y);
+  return (xv - yv).norm() <= kParameterTolerance * (xv.norm() + kParameterTolerance);
+}
+
+}  // namespace
+
+PoseLevenbergMarquardtResult solve_pose_levenberg_marquardt(
+    const PinholeCamera& camera, const SE3& start,
+    const std::vector<PoseCorrespondence>& correspondences, const std::vector<int>& used,
+    double huber_delta, int max_iterations) {
+  std::vector<Residual> residuals;
+  residuals.reserve(used.size());
+  for (int i : used) {
+    const PoseCorrespondence& c = correspondences[static_cast<size_t>(i)];
+    residuals.push_back({c.uv, c.p_w, std::sqrt(c.inv_sigma2)});
+  }
+  PoseLevenbergMarquardtResult result;
+  result.T_cw = start;
+  Linearization at;
+  if (!linearize(camera, start, residuals, huber_delta, at)) return result;
+  result.usable = true;
+  result.iterations = 1;  // Ceres counts the evaluation at the start as its iteration zero
+  if (at.g.lpNorm<Eigen::Infinity>() <= kGradientTolerance) return result;
+
+  double radius = kInitialRadius;
+  double decrease_factor = 2.0;
+  int invalid_in_a_row = 0;
+  for (int step = 0; step < max_iterations; ++step) {
+    Matrix6 A = at.H;
+    for (int k = 0; k < 6; ++k) {
+      A(k, k) += std::clamp(at.H(k, k), kMinDiagonal, kMaxDiagonal) / radius;
+    }
+    const Vector6 dx = A.llt().solve(-at.g);
+    const double model_decrease = -(at.g.dot(dx) + 0.5 * dx.dot(at.H * dx));
+    if (!dx.allFinite() || !(model_decrease > 0.0)) {  // Ceres' invalid step
+      if (++invalid_in_a_row > kMaxConsecutiveInvalidSteps) {
+        result.usable = false;
+        return result;
+      }
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+      ++result.iterations;
+      continue;
+    }
+    invalid_in_a_row = 0;
+    const SE3 candidate = result.T_cw * SE3::exp(dx);
+    if (step_below_parameter_tolerance(result.T_cw, candidate)) break;
+    Linearization next;
+    if (linearize(camera, candidate, residuals, huber_delta, next)) {
+      // Ceres ends here, before taking the step, when the cost barely changes.
+      if (std::abs(at.cost - next.cost) <= kFunctionTolerance * at.cost) break;
+      const double ratio = (at.cost - next.cost) / model_decrease;
+      if (ratio > kMinRelativeDecrease) {
+        result.T_cw = candidate;
+        at = next;
+        const double shrink = 1.0 - std::pow(2.0 * ratio - 1.0, 3);
+        radius = std::min(kMaxRadius, radius / std::max(1.0 / 3.0, shrink));
+        decrease_factor = 2.0;
+        ++result.iterations;
+        if (at.g.lpNorm<Eigen::Infinity>() <= kGradientTolerance) break;
+        continue;
+      }
+    }
+    radius /= decrease_factor;
+    decrease_factor *= 2.0;
+    ++result.iterations;
+    if (radius < kMinRadius) break;
+  }
+  return result;
+}
+
+}  // namespace motslam
