@@ -15,6 +15,8 @@
 #include <system_error>
 #include <thread>
 
+#include "motslam/features/fast_cells.h"
+
 namespace motslam {
 
 double octave_inv_sigma2(int octave, double scale_factor) {
@@ -298,33 +300,18 @@ OrbFeatures OrbExtractor::extract_level(int level, const cv::Mat& img, const cv:
   const int cell_w = (width + n_cols - 1) / n_cols, cell_h = (height + n_rows - 1) / n_rows;
   const double scale = scale_factors_[level];
 
-  std::vector<cv::KeyPoint> candidates, found;
-  for (int i = 0; i < n_rows; ++i) {
-    const int y0 = min_y + i * cell_h;
-    if (y0 > max_y - 7) continue;
-    const int y1 = std::min(y0 + cell_h + 6, max_y);
-    for (int j = 0; j < n_cols; ++j) {
-      const int x0 = min_x + j * cell_w;
-      if (x0 > max_x - 7) continue;
-      const int x1 = std::min(x0 + cell_w + 6, max_x);
-      const cv::Mat cell = img(cv::Range(y0, y1), cv::Range(x0, x1));
-      found.clear();
-      cv::FAST(cell, found, config_.ini_fast, true);
-      if (found.empty() && config_.min_fast < config_.ini_fast) {
-        cv::FAST(cell, found, config_.min_fast, true);
-      }
-      for (cv::KeyPoint kp : found) {
-        kp.pt.x += static_cast<float>(x0);
-        kp.pt.y += static_cast<float>(y0);
-        if (!mask.empty()) {
-          const cv::Point2f p0 = level_to_image(kp.pt, img.size(), image_size);
-          const int u = std::clamp(static_cast<int>(std::lround(p0.x)), 0, mask.cols - 1);
-          const int v = std::clamp(static_cast<int>(std::lround(p0.y)), 0, mask.rows - 1);
-          if (mask.at<uchar>(v, u) == 0) continue;
-        }
-        candidates.push_back(kp);
-      }
-    }
+  const FastCellGrid grid{min_x, min_y, max_x, max_y, n_cols, n_rows, cell_w, cell_h};
+  std::vector<cv::KeyPoint> candidates =
+      detect_fast_in_cells(img, grid, config_.ini_fast, config_.min_fast);
+  if (!mask.empty()) {
+    const auto masked_out = [&](const cv::KeyPoint& kp) {
+      const cv::Point2f p0 = level_to_image(kp.pt, img.size(), image_size);
+      const int u = std::clamp(static_cast<int>(std::lround(p0.x)), 0, mask.cols - 1);
+      const int v = std::clamp(static_cast<int>(std::lround(p0.y)), 0, mask.rows - 1);
+      return mask.at<uchar>(v, u) == 0;
+    };
+    candidates.erase(std::remove_if(candidates.begin(), candidates.end(), masked_out),
+                     candidates.end());
   }
 
   std::vector<cv::KeyPoint> kps =

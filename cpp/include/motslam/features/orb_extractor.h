@@ -1,7 +1,7 @@
 #pragma once
 
 // ORB features as ORB-SLAM extracts them: a scale pyramid, FAST corners found cell by cell with
-// a fallback threshold, a quadtree per level that spreads the keypoints over the image, the
+// a fallback threshold (fast_cells.h), a quadtree per level that spreads the keypoints over the image, the
 // intensity-centroid orientation and steered BRIEF (rBRIEF) descriptors on the blurred level
 // images.
 
