@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <set>
 
@@ -36,8 +37,8 @@ int match_into_frame(Frame& frame, const std::vector<ProjectionQuery>& queries,
 // Rows `rows` of `descriptors`, in that order.
 cv::Mat descriptor_rows(const cv::Mat& descriptors, const std::vector<int>& rows) {
   cv::Mat out(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  for (size_t k = 0; k < rows.size(); ++k) {
-    descriptors.row(rows[k]).copyTo(out.row(static_cast<int>(k)));
+  for (size_t k = 0; k < rows.size(); ++k) {  // memcpy: a Mat row copy costs ten times more
+    std::memcpy(out.ptr(static_cast<int>(k)), descriptors.ptr(rows[k]), kOrbDescriptorBytes);
   }
   return out;
 }
@@ -57,7 +58,7 @@ KeypointSelection select_keypoints(const Frame& frame, const Keep& keep) {
 cv::Mat point_descriptors(const std::vector<std::shared_ptr<MapPoint>>& points) {
   cv::Mat desc(static_cast<int>(points.size()), kOrbDescriptorBytes, CV_8UC1);
   for (size_t k = 0; k < points.size(); ++k) {
-    points[k]->descriptor().copyTo(desc.row(static_cast<int>(k)));
+    std::memcpy(desc.ptr(static_cast<int>(k)), points[k]->descriptor().ptr(), kOrbDescriptorBytes);
   }
   return desc;
 }
