@@ -98,17 +98,20 @@ void require(bool ok, const std::string& message) {
 float intensity_centroid_angle(const cv::Mat& grey, int u, int v) {
   const auto& umax = circle_half_widths();
   const int r = OrbExtractor::kHalfPatchSize;
-  long m01 = 0, m10 = 0;
+  // int sums are exact here (|m10|, |m01| < 15 * 255 * 31 * 31) and let the compiler vectorise
+  // the row loop, which 64-bit products on SSE2 do not.
+  int m01 = 0, m10 = 0;
   for (int dv = -r; dv <= r; ++dv) {
-    const uchar* row = grey.ptr<uchar>(v + dv);
+    const uchar* row = grey.ptr<uchar>(v + dv) + u;
     const int w = umax[std::abs(dv)];
-    long row_sum = 0;
+    int row_m10 = 0, row_sum = 0;
     for (int du = -w; du <= w; ++du) {
-      const int I = row[u + du];
-      m10 += static_cast<long>(du) * I;
+      const int I = row[du];
+      row_m10 += du * I;
       row_sum += I;
     }
-    m01 += static_cast<long>(dv) * row_sum;
+    m10 += row_m10;
+    m01 += dv * row_sum;
   }
   double deg = std::atan2(static_cast<double>(m01), static_cast<double>(m10)) * 180.0 / kPi;
   if (deg < 0.0) deg += 360.0;
