@@ -16,8 +16,8 @@ namespace motslam {
 
 namespace {
 
-// One pass solved by Ceres: the reference the built-in solver is checked against, and the
-// solver of map files written before it (Config::pose_optimizer_ceres).
+// One pass solved by Ceres (PoseOptimizerOptions::use_ceres): the reference that the built-in
+// solver is checked against.
 class CeresPass {
  public:
   CeresPass(const PinholeCamera& camera, const PoseOptimizerOptions& options,
