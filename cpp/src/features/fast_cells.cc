@@ -22,6 +22,20 @@ struct CellBox {
 
 }  // namespace
 
+FastCellGrid orb_cell_grid(const cv::Size& size, int edge, int cell) {
+  FastCellGrid g;
+  g.min_x = edge - 3;
+  g.min_y = edge - 3;
+  g.max_x = size.width - edge + 3;
+  g.max_y = size.height - edge + 3;
+  const int width = g.max_x - g.min_x, height = g.max_y - g.min_y;
+  g.n_cols = std::max(1, width / cell);
+  g.n_rows = std::max(1, height / cell);
+  g.cell_w = (width + g.n_cols - 1) / g.n_cols;
+  g.cell_h = (height + g.n_rows - 1) / g.n_rows;
+  return g;
+}
+
 int fast_score(const cv::Mat& img, int x, int y) {
   const uchar* centre = img.ptr<uchar>(y) + x;
   const int v = centre[0];

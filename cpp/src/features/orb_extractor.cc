@@ -291,19 +291,14 @@ std::vector<cv::Mat> OrbExtractor::build_pyramid(const cv::Mat& grey) const {
 
 OrbFeatures OrbExtractor::extract_level(int level, const cv::Mat& img, const cv::Mat& mask,
                                         const cv::Size& image_size) const {
-  // FAST runs on [min, max) with 3 px of its own border, so keypoints keep kEdgeThreshold
-  // pixels from every side of the level image.
-  const int min_x = kEdgeThreshold - 3, min_y = kEdgeThreshold - 3;
-  const int max_x = img.cols - kEdgeThreshold + 3, max_y = img.rows - kEdgeThreshold + 3;
-  const int width = max_x - min_x, height = max_y - min_y;
+  const FastCellGrid grid = orb_cell_grid(img.size(), kEdgeThreshold, kCellSize);
   OrbFeatures out;
-  if (width < 7 || height < 7 || features_per_level_[level] == 0) return out;
-
-  const int n_cols = std::max(1, width / kCellSize), n_rows = std::max(1, height / kCellSize);
-  const int cell_w = (width + n_cols - 1) / n_cols, cell_h = (height + n_rows - 1) / n_rows;
+  if (grid.max_x - grid.min_x < 7 || grid.max_y - grid.min_y < 7 ||
+      features_per_level_[level] == 0) {
+    return out;
+  }
   const double scale = scale_factors_[level];
 
-  const FastCellGrid grid{min_x, min_y, max_x, max_y, n_cols, n_rows, cell_w, cell_h};
   std::vector<cv::KeyPoint> candidates =
       detect_fast_in_cells(img, grid, config_.ini_fast, config_.min_fast);
   if (!mask.empty()) {
@@ -318,9 +313,9 @@ OrbFeatures OrbExtractor::extract_level(int level, const cv::Mat& img, const cv:
   }
 
   std::vector<cv::KeyPoint> kps =
-      distribute_quadtree(candidates, static_cast<float>(min_x), static_cast<float>(max_x),
-                          static_cast<float>(min_y), static_cast<float>(max_y),
-                          features_per_level_[level]);
+      distribute_quadtree(candidates, static_cast<float>(grid.min_x),
+                          static_cast<float>(grid.max_x), static_cast<float>(grid.min_y),
+                          static_cast<float>(grid.max_y), features_per_level_[level]);
   if (kps.empty()) return out;
   for (cv::KeyPoint& kp : kps) {
     kp.angle = intensity_centroid_angle(img, static_cast<int>(std::lround(kp.pt.x)),

@@ -11,9 +11,13 @@
 #include <vector>
 
 #include "motslam/features/fast_cells.h"
+#include "motslam/features/orb_extractor.h"
+#include "test_textured_image.h"
 
 namespace motslam {
 namespace {
+
+constexpr int kEdge = OrbExtractor::kEdgeThreshold, kCell = OrbExtractor::kCellSize;
 
 // The definition: cv::FAST with suppression on each cell's image, at `fallback` where `threshold`
 // finds nothing (the extractor's loop before detect_fast_in_cells).
@@ -42,45 +46,17 @@ std::vector<cv::KeyPoint> cell_by_cell(const cv::Mat& img, const FastCellGrid& g
   return out;
 }
 
-// The extractor's grid over a level image (OrbExtractor::extract_level: 19 px edge, 30 px cells).
-FastCellGrid extractor_grid(const cv::Mat& img, int cell = 30, int edge = 19) {
-  FastCellGrid g;
-  g.min_x = edge - 3;
-  g.min_y = edge - 3;
-  g.max_x = img.cols - edge + 3;
-  g.max_y = img.rows - edge + 3;
-  const int w = g.max_x - g.min_x, h = g.max_y - g.min_y;
-  g.n_cols = std::max(1, w / cell);
-  g.n_rows = std::max(1, h / cell);
-  g.cell_w = (w + g.n_cols - 1) / g.n_cols;
-  g.cell_h = (h + g.n_rows - 1) / g.n_rows;
-  return g;
-}
-
-// Flat shapes over smooth noise (corners on their outlines, plateaus of equal scores), with
-// pixel noise of `noise` grey levels and contrast scaled by `contrast` (low: empty cells).
+// textured_image (its shapes give plateaus of equal scores) with its contrast scaled by
+// `contrast` (low: cells empty at the first threshold) and pixel noise of `noise` grey levels.
 cv::Mat test_image(int width, int height, std::uint64_t seed, double contrast, double noise) {
-  cv::RNG rng(seed);
-  cv::Mat coarse(height / 8 + 1, width / 8 + 1, CV_8UC1);
-  rng.fill(coarse, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat img;
-  cv::resize(coarse, img, cv::Size(width, height), 0, 0, cv::INTER_CUBIC);
-  for (int s = 0; s < width * height / 200; ++s) {
-    const cv::Point c(rng.uniform(0, width), rng.uniform(0, height));
-    const int r = rng.uniform(2, 18);
-    const cv::Scalar grey(rng.uniform(0, 256));
-    if (rng.uniform(0, 2) == 0) {
-      cv::rectangle(img, cv::Rect(c.x - r, c.y - r, 2 * r, rng.uniform(2, 30)), grey, cv::FILLED);
-    } else {
-      cv::circle(img, c, r, grey, cv::FILLED, cv::LINE_8);
-    }
-  }
+  const cv::Mat img = testing::textured_image(width, height, seed, width * height / 200);
   cv::Mat f;
   img.convertTo(f, CV_32F, contrast, 128.0 * (1.0 - contrast));
   cv::Mat n(img.size(), CV_32F);
-  rng.fill(n, cv::RNG::NORMAL, 0.0, noise);
-  cv::Mat(f + n).convertTo(img, CV_8U);
-  return img;
+  cv::RNG(seed + 1).fill(n, cv::RNG::NORMAL, 0.0, noise);
+  cv::Mat out;
+  cv::Mat(f + n).convertTo(out, CV_8U);
+  return out;
 }
 
 void expect_same(const std::vector<cv::KeyPoint>& a, const std::vector<cv::KeyPoint>& b) {
@@ -123,11 +99,11 @@ TEST(FastCells, SameKeypointsAsCvFastCellByCell) {
       for (double noise : {0.0, 4.0}) {
         cv::Mat img = test_image(1242, 375, seed, contrast, noise);
         for (int level = 0; level < 3; ++level) {
-          const FastCellGrid g = extractor_grid(img);
+          const FastCellGrid g = orb_cell_grid(img.size(), kEdge, kCell);
           for (auto [t, fb] : {std::pair{20, 7}, std::pair{20, 20}, std::pair{12, 3}}) {
             const std::vector<cv::KeyPoint> ref = cell_by_cell(img, g, t, fb);
             const std::vector<cv::KeyPoint> ours = detect_fast_in_cells(img, g, t, fb);
-            SCOPED_TRACE(testing::Message() << "seed " << seed << " contrast " << contrast
+            SCOPED_TRACE(::testing::Message() << "seed " << seed << " contrast " << contrast
                                             << " noise " << noise << " level " << level
                                             << " thresholds " << t << "/" << fb);
             expect_same(ours, ref);
@@ -149,16 +125,16 @@ TEST(FastCells, OtherGridsSmallImagesAndBadInput) {
   const cv::Mat img = test_image(300, 120, 5, 1.0, 3.0);
   for (int cell : {7, 13, 30, 64, 500}) {
     for (int edge : {3, 10, 19}) {
-      const FastCellGrid g = extractor_grid(img, cell, edge);
-      SCOPED_TRACE(testing::Message() << "cell " << cell << " edge " << edge);
+      const FastCellGrid g = orb_cell_grid(img.size(), edge, cell);
+      SCOPED_TRACE(::testing::Message() << "cell " << cell << " edge " << edge);
       expect_same(detect_fast_in_cells(img, g, 20, 7), cell_by_cell(img, g, 20, 7));
     }
   }
   const cv::Mat tiny = test_image(40, 26, 6, 1.0, 3.0);
-  FastCellGrid g = extractor_grid(tiny);  // 6 rows of region: nothing fits FAST's 7 x 7
+  const FastCellGrid g = orb_cell_grid(tiny.size(), kEdge, kCell);  // region of 6 rows: no 7 x 7
   EXPECT_TRUE(detect_fast_in_cells(tiny, g, 20, 7).empty());
   cv::Mat colour(100, 100, CV_8UC3, cv::Scalar::all(0));
-  EXPECT_THROW(detect_fast_in_cells(colour, extractor_grid(colour), 20, 7), std::invalid_argument);
+  EXPECT_THROW(detect_fast_in_cells(colour, orb_cell_grid(colour.size(), kEdge, kCell), 20, 7), std::invalid_argument);
 }
 
 }  // namespace

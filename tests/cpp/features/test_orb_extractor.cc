@@ -13,32 +13,14 @@
 
 #include "motslam/features/orb_extractor.h"
 #include "motslam/features/orb_matcher.h"
+#include "test_textured_image.h"
 
 namespace motslam {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Smooth noise under a few thousand filled rectangles and discs of random grey levels: corners
-// and blobs at every scale of the pyramid, spread uniformly.
-cv::Mat textured_image(int width, int height, std::uint64_t seed, int n_shapes = 2500) {
-  cv::RNG rng(seed);
-  cv::Mat coarse(height / 8 + 1, width / 8 + 1, CV_8UC1);
-  rng.fill(coarse, cv::RNG::UNIFORM, 0, 256);
-  cv::Mat img;
-  cv::resize(coarse, img, cv::Size(width, height), 0, 0, cv::INTER_CUBIC);
-  for (int s = 0; s < n_shapes; ++s) {
-    const cv::Point c(rng.uniform(0, width), rng.uniform(0, height));
-    const int r = rng.uniform(3, 22);
-    const cv::Scalar grey(rng.uniform(0, 256));
-    if (rng.uniform(0, 2) == 0) {
-      cv::rectangle(img, cv::Rect(c.x - r, c.y - r, 2 * r, rng.uniform(3, 44)), grey, cv::FILLED);
-    } else {
-      cv::circle(img, c, r, grey, cv::FILLED, cv::LINE_8);
-    }
-  }
-  return img;
-}
+using testing::textured_image;
 
 std::vector<int> per_level_counts(const OrbFeatures& f, int n_levels) {
   std::vector<int> n(n_levels, 0);

@@ -2,8 +2,8 @@
 
 // ORB-SLAM's FAST pass, cell by cell, from one whole-image detection. ORB-SLAM calls cv::FAST
 // with non-maximum suppression on each cell's own image (the cell and 3 px around it), and
-// again at a lower threshold in a cell where that finds nothing; some 1200 calls a frame, which
-// cost about twice one call over the image. Here cv::FAST finds the corners of the whole region
+// again at a lower threshold in a cell where that finds nothing: over a thousand calls a frame,
+// whose fixed costs add up. Here cv::FAST finds the corners of the whole region
 // once, without suppression; each corner is scored, and each cell keeps the corners whose score
 // beats every corner neighbour inside the same cell, which is exactly what the call on the
 // cell's image returns (its neighbours outside the cell are not in that image). The output is
@@ -24,6 +24,11 @@ struct FastCellGrid {
   int min_x = 0, min_y = 0, max_x = 0, max_y = 0;
   int n_cols = 1, n_rows = 1, cell_w = 1, cell_h = 1;
 };
+
+/// ORB-SLAM's grid over a level image of `size`: FAST on [edge - 3, size - edge + 3) in both
+/// directions, so that keypoints keep `edge` px from every side, cut into as many cells of at
+/// least `cell` px as fit (one at least), of equal size rounded up.
+FastCellGrid orb_cell_grid(const cv::Size& size, int edge, int cell);
 
 /// FAST-9 score of the pixel (x, y) of an 8-bit image, as cv::FAST reports it in
 /// KeyPoint::response: the largest threshold t at which it is still a corner (9 contiguous
