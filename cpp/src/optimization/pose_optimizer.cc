@@ -115,6 +115,7 @@ PoseOptimizationResult PoseOptimizer::optimize(
     num_active += active[i] ? 1 : 0;
   }
   if (num_active < options_.min_inliers) return result;
+  const std::vector<bool> in_front_at_init = active;
 
   CeresPass ceres_pass(camera_, options_, correspondences);
   SE3 current = T_cw_init;
@@ -125,8 +126,9 @@ PoseOptimizationResult PoseOptimizer::optimize(
     const SE3 start = options_.reset_each_pass ? T_cw_init : current;
     used.clear();
     for (size_t i = 0; i < n; ++i) {
-      // An inlier at `current` may lie behind the camera at `start` (reset): leave it out.
-      if (active[i] && std::isfinite(chi2(start, correspondences[i]))) {
+      // An inlier at `current` (in front of it) may lie behind the camera at the initial pose
+      // that a reset restarts from: leave it out.
+      if (active[i] && (!options_.reset_each_pass || in_front_at_init[i])) {
         used.push_back(static_cast<int>(i));
       }
     }

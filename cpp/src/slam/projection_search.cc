@@ -37,7 +37,7 @@ int match_into_frame(Frame& frame, const std::vector<ProjectionQuery>& queries,
 // Rows `rows` of `descriptors`, in that order.
 cv::Mat descriptor_rows(const cv::Mat& descriptors, const std::vector<int>& rows) {
   cv::Mat out(static_cast<int>(rows.size()), kOrbDescriptorBytes, CV_8UC1);
-  // memcpy: cv::Mat row copies and their headers took 18 % of the tracking stage (profiled).
+  // memcpy: a cv::Mat row copy builds two headers per row, which showed in the tracking profile.
   for (size_t k = 0; k < rows.size(); ++k) {
     std::memcpy(out.ptr(static_cast<int>(k)), descriptors.ptr(rows[k]), kOrbDescriptorBytes);
   }

@@ -39,9 +39,8 @@ def split_threads(
     enough cores every network takes about the same wall time per frame.
 
     With no more cores than networks, every network gets all ``total`` threads and the
-    operating system shares the cores. A network waiting for the engine then leaves its cores
-    to the others: on 2 cores this gave 1.5-1.8x (two networks) and 1.1-1.3x (three) the frame
-    rate of one thread each (docs/experiments.md, "Neural pipeline").
+    operating system shares the cores: a network waiting for the engine then leaves its cores
+    to the others instead of idling one (measured in docs/experiments.md, "Neural pipeline").
     """
     if not names:
         return {}

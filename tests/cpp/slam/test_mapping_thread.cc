@@ -76,9 +76,8 @@ TEST(MappingThread, TracksWithinTwiceTheInlineError) {
 TEST(MappingThread, NewKeyframesInterruptTheBundleAdjustment) {
   // Many iterations, and every frame a keyframe candidate (fps 1: ORB-SLAM's c1a, "a second
   // since the last keyframe", holds at every frame): the BAs outlast the steps.
-  // Whether a keyframe lands during a solve is timing, so up to twenty runs. At Config's
-  // tolerance a solve stopped within a few steps and one ASan+UBSan CI run saw no interruption
-  // in five; at 1e-12, 6 of 6 release and 3 of 3 ASan+UBSan tries interrupted in their first.
+  // Whether a keyframe lands during a solve is timing, so up to twenty runs; the tolerance
+  // 1e-12 keeps each solve running to its cap, as Config's 1e-3 stops it within a few steps.
   Config c = thread_config();
   c.ba_iterations_robust = 200;
   c.ba_iterations_refine = 200;

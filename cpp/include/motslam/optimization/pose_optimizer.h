@@ -43,8 +43,8 @@ struct PoseOptimizerOptions {
   /// Stop (keeping the last estimate and classification) when fewer inliers remain for the next
   /// pass; also the least number of correspondences to optimise at all.
   int min_inliers = 10;
-  /// Solve each pass with Ceres instead of the built-in dense solver: the same minimum at 3-5
-  /// times the cost (docs/experiments.md, "The pose-only solver").
+  /// Solve each pass with Ceres instead of the built-in dense solver: the same minimum at
+  /// several times the cost (docs/experiments.md, "The step after the mapping thread").
   bool use_ceres = false;
   bool use_autodiff = false;  ///< with use_ceres: automatic instead of analytic Jacobians
 };
