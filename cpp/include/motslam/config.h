@@ -206,6 +206,9 @@ struct Config {
   /// percent (docs/experiments.md, "Keyframe and BA cost").
   double ba_function_tolerance = 1e-3;
   int ba_threads = 1;
+  /// The local BA in Ceres instead of the built-in Schur-complement solver (bundle_problem.h),
+  /// which follows Ceres' steps without its per-residual bookkeeping.
+  bool ba_use_ceres = false;
   double cull_found_ratio = 0.25;
   int cull_min_observations = 2;
   double keyframe_redundancy = 0.9;
@@ -572,7 +575,10 @@ void visit_config_fields(V&& v) {
       "fraction (Ceres' function_tolerance; its default is 1e-6)."));
   v(f("ba_threads", &C::ba_threads, R::at_least(1),
       "Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other "
-      "core)."));
+      "core); the built-in solver uses one."));
+  v(f("ba_use_ceres", &C::ba_use_ceres, yes_no,
+      "Solve the local BA with Ceres' DENSE_SCHUR, the reference, instead of the built-in "
+      "Schur-complement Levenberg-Marquardt that follows its steps."));
   v(f("cull_found_ratio", &C::cull_found_ratio, R::closed(0.0, 1.0),
       "A recent point is culled when found/visible falls below this (ORB-SLAM: 0.25) ..."));
   v(f("cull_min_observations", &C::cull_min_observations, R::at_least(0),

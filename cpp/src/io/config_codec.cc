@@ -152,8 +152,10 @@ Config read_config(ArchiveReader& r) {
   };
 
   Config config;
-  // Files written before the setting existed ran Ceres' default; they continue as they did.
+  // Files written before these settings existed ran Ceres with its default tolerance; they
+  // continue as they did.
   config.ba_function_tolerance = 1e-6;
+  config.ba_use_ceres = true;
   visit_config_fields([&](const auto& f) {
     using T = typename std::decay_t<decltype(f)>::value_type;
     const std::string key = field_key(f);

@@ -7,10 +7,11 @@
 #include <utility>
 #include <vector>
 
-#include <ceres/ceres.h>
+#include <ceres/cost_function.h>
 
 #include "motslam/geometry/chi_square.h"
 #include "motslam/map/map_point.h"
+#include "motslam/optimization/bundle_problem.h"
 #include "motslam/optimization/depth_reprojection_error.h"
 #include "motslam/optimization/reprojection_error.h"
 #include "motslam/optimization/se3_manifold.h"
@@ -18,6 +19,10 @@
 namespace motslam {
 
 namespace {
+
+// ORB-SLAM's Huber thresholds: the 95 % chi-square bounds of 2 and 3 degrees of freedom.
+const double kHuberMono = std::sqrt(kChi2TwoDof);
+const double kHuberStereo = std::sqrt(kChi2ThreeDof);
 
 // The keypoint's measurement is copied at collect time, so that the solves and the chi-square
 // tests never read the map (thread mode runs them without the map lock).
@@ -38,25 +43,6 @@ struct Observation {
   std::unique_ptr<ceres::CostFunction> cost;
 };
 
-// Thread mode: stops a solve once a newer keyframe is queued. SOLVER_TERMINATE_SUCCESSFULLY
-// rather than SOLVER_ABORT: Ceres only accepts steps that lower the cost, so the iterate it
-// stops at is usable (USER_SUCCESS) and is written back, as ORB-SLAM keeps the result of a
-// g2o run cut by mbAbortBA.
-class AbortCallback : public ceres::IterationCallback {
- public:
-  explicit AbortCallback(const std::atomic<bool>& abort) : abort_(abort) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
-    if (!abort_.load(std::memory_order_relaxed)) return ceres::SOLVER_CONTINUE;
-    fired_ = true;
-    return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-  }
-  bool fired() const { return fired_; }
-
- private:
-  const std::atomic<bool>& abort_;
-  bool fired_ = false;
-};
-
 // One local BA: collect() gathers the problem from the map, bind() lays out the parameters,
 // then two solve() rounds with classify() after each, and finish() writes the result back.
 class LocalBa {
@@ -64,16 +50,15 @@ class LocalBa {
   LocalBa(const Config& config, Map& map, ObjectMap* objects)
       : config_(config), map_(map), objects_(objects),
         bf_(config.camera.fx() * config.virtual_baseline),
-        use_depth_(config.mode != Mode::kMono && bf_ > 0.0),
-        mono_loss_(std::sqrt(kChi2TwoDof)), stereo_loss_(std::sqrt(kChi2ThreeDof)) {}
+        use_depth_(config.mode != Mode::kMono && bf_ > 0.0) {}
 
   // The window's points, the fixed second ring, the observations and the gauge; false when
   // nothing is free.
   bool collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
                LocalBaResult& result);
   // Parameters live in two arrays in id order (camera poses, then object poses; background
-  // points, then foreground points): Ceres orders the blocks of an elimination group by
-  // address, so this keeps the solve independent of where the allocator puts them. Each
+  // points, then foreground points), as bundle_problem.h takes them: both solvers order the
+  // blocks by address, so this keeps the solve independent of the allocator. Each
   // observation gets its blocks and its cost function, which every solve and chi-square test
   // reuses (the problems own none of their cost and loss functions).
   void bind();
@@ -104,7 +89,6 @@ class LocalBa {
   std::unique_ptr<ObjectBundleAdjustment> fg_;
   std::map<long, int> pose_slot_, point_slot_;
   std::vector<double> pose_storage_, point_storage_;
-  ceres::HuberLoss mono_loss_, stereo_loss_;
 };
 
 bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
@@ -228,57 +212,27 @@ double LocalBa::chi2_of(const Observation& o) {
 
 bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort) {
   if (iterations <= 0) return false;  // ba_iterations_refine 0: ORB-SLAM3's single round
-  ceres::Problem::Options popts;
-  popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  popts.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  popts.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(popts);
-  SE3Manifold manifold;
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  std::vector<char> point_used(points_.size(), 0);
-  std::set<long> used_poses;
+  const int n_poses = static_cast<int>(pose_storage_.size() / 7);
+  const int n_points = static_cast<int>(point_storage_.size() / 3);
+  const std::unique_ptr<BundleProblem> problem =
+      config_.ba_use_ceres
+          ? make_ceres_bundle_problem(pose_storage_.data(), n_poses, point_storage_.data(), n_points)
+          : make_schur_bundle_problem(pose_storage_.data(), n_poses, point_storage_.data(),
+                                      n_points);
+  for (long id : constant_) problem->set_constant(pose_of(id));
   for (const auto& o : obs_) {
     if (!o.valid) continue;
-    ceres::LossFunction* loss = nullptr;
-    if (robust) loss = is_stereo(o) ? &stereo_loss_ : &mono_loss_;
-    problem.AddResidualBlock(o.cost.get(), loss, o.pose, o.point);
-    if (used_poses.insert(o.kf_id).second) {
-      problem.SetManifold(o.pose, &manifold);
-      if (constant_.count(o.kf_id)) problem.SetParameterBlockConstant(o.pose);
-      ordering->AddElementToGroup(o.pose, 1);
-    }
-    if (!point_used[o.point_slot]) {
-      point_used[o.point_slot] = 1;
-      ordering->AddElementToGroup(o.point, 0);
-    }
+    const double huber = !robust ? 0.0 : is_stereo(o) ? kHuberStereo : kHuberMono;
+    problem->add_residual(o.cost.get(), huber, {o.pose, o.point});
   }
-  if (fg_) {
-    fg_->add_residuals(problem, &manifold, *ordering, robust ? &mono_loss_ : nullptr);
-    for (long id : fg_->camera_keyframes()) {
-      double* pose = pose_of(id);
-      if (!used_poses.insert(id).second || !problem.HasParameterBlock(pose)) continue;
-      problem.SetManifold(pose, &manifold);
-      if (constant_.count(id)) problem.SetParameterBlockConstant(pose);
-      ordering->AddElementToGroup(pose, 1);
-    }
-  }
-  if (problem.NumResidualBlocks() == 0) return false;
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_SCHUR;
-  options.linear_solver_ordering = ordering;
-  options.max_num_iterations = iterations;
+  if (fg_) fg_->add_residuals(*problem, robust ? kHuberMono : 0.0);
+  if (problem->num_residuals() == 0) return false;
+  BundleSolveOptions options;
+  options.max_iterations = iterations;
   options.function_tolerance = config_.ba_function_tolerance;
-  options.num_threads = config_.ba_threads;
-  options.logging_type = ceres::SILENT;
-  options.minimizer_progress_to_stdout = false;
-  std::optional<AbortCallback> callback;
-  if (abort) {
-    callback.emplace(*abort);
-    options.callbacks.push_back(&*callback);
-  }
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  return callback && callback->fired();
+  options.threads = config_.ba_threads;
+  options.abort = abort;
+  return problem->solve(options).aborted;
 }
 
 void LocalBa::classify() {

@@ -246,20 +246,22 @@ ceres::CostFunction* ObjectBundleAdjustment::keep(ceres::CostFunction* prior) {
   return prior;
 }
 
-void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manifold* manifold,
-                                           ceres::ParameterBlockOrdering& ordering,
-                                           ceres::LossFunction* loss) {
+void ObjectBundleAdjustment::add_residuals(BundleProblem& problem, double huber_delta) {
+  problem.set_constant(identity_camera_);
+  for (const auto& b : poses_) {
+    if (b.held) problem.set_constant(b.params);
+  }
   for (const auto& o : observations_) {
     if (!o.valid) continue;
-    problem.AddResidualBlock(o.cost.get(), loss, o.camera, poses_[o.pose].params,
-                             points_[o.point].params);
+    problem.add_residual(o.cost.get(), huber_delta,
+                         {o.camera, poses_[o.pose].params, points_[o.point].params});
   }
   if (config_.object_ba_detection_prior) {
     const Matrix6d S = pose_sqrt_information(config_.object_prior_sigma_translation,
                                              config_.object_prior_sigma_rotation);
     for (const auto& b : poses_) {
-      if (b.held || !b.has_detection || !problem.HasParameterBlock(b.params)) continue;
-      problem.AddResidualBlock(keep(SE3PriorError::Create(b.T_det, S)), nullptr, b.params);
+      if (b.held || !b.has_detection || !problem.has_block(b.params)) continue;
+      problem.add_residual(keep(SE3PriorError::Create(b.T_det, S)), 0.0, {b.params});
     }
   }
   if (config_.object_ba_smoothness_prior) {
@@ -269,27 +271,13 @@ void ObjectBundleAdjustment::add_residuals(ceres::Problem& problem, ceres::Manif
       const PoseBlock &a = poses_[i], &b = poses_[i + 1], &c = poses_[i + 2];
       // A triple with the held pose (a T_co block, not T_wo) is left out.
       if (a.track_id != c.track_id || a.held) continue;
-      if (!problem.HasParameterBlock(a.params) || !problem.HasParameterBlock(b.params) ||
-          !problem.HasParameterBlock(c.params)) {
+      if (!problem.has_block(a.params) || !problem.has_block(b.params) ||
+          !problem.has_block(c.params)) {
         continue;
       }
-      problem.AddResidualBlock(keep(ConstantVelocityError::Create(S)), nullptr, a.params,
-                               b.params, c.params);
+      problem.add_residual(keep(ConstantVelocityError::Create(S)), 0.0,
+                           {a.params, b.params, c.params});
     }
-  }
-  if (problem.HasParameterBlock(identity_camera_)) {
-    problem.SetManifold(identity_camera_, manifold);
-    problem.SetParameterBlockConstant(identity_camera_);
-    ordering.AddElementToGroup(identity_camera_, 1);
-  }
-  for (const auto& b : poses_) {
-    if (!problem.HasParameterBlock(b.params)) continue;
-    problem.SetManifold(b.params, manifold);
-    if (b.held) problem.SetParameterBlockConstant(b.params);
-    ordering.AddElementToGroup(b.params, 1);
-  }
-  for (const auto& p : points_) {
-    if (problem.HasParameterBlock(p.params)) ordering.AddElementToGroup(p.params, 0);
   }
 }
 

@@ -6,23 +6,14 @@
 #include <Eigen/Cholesky>
 
 #include "motslam/optimization/cost_functions.h"
+#include "motslam/optimization/levenberg_marquardt_radius.h"
 #include "motslam/optimization/pose_optimizer.h"
 #include "motslam/optimization/se3_manifold.h"
 
 namespace motslam {
 namespace {
 
-// Ceres' defaults (Solver::Options and its LM strategy), which the reference solve runs with.
-constexpr double kInitialRadius = 1e4;
-constexpr double kMaxRadius = 1e16;
-constexpr double kMinRadius = 1e-32;
-constexpr double kMinDiagonal = 1e-6;
-constexpr double kMaxDiagonal = 1e32;
-constexpr double kMinRelativeDecrease = 1e-3;
-constexpr double kFunctionTolerance = 1e-6;
-constexpr double kGradientTolerance = 1e-10;
-constexpr double kParameterTolerance = 1e-8;
-constexpr int kMaxConsecutiveInvalidSteps = 5;
+using namespace lm_defaults;
 
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 using Vector6 = Eigen::Matrix<double, 6, 1>;
@@ -103,13 +94,12 @@ PoseLevenbergMarquardtResult solve_pose_levenberg_marquardt(
   result.iterations = 1;  // Ceres counts the evaluation at the start as its iteration zero
   if (at.g.lpNorm<Eigen::Infinity>() <= kGradientTolerance) return result;
 
-  double radius = kInitialRadius;
-  double decrease_factor = 2.0;
+  LevenbergMarquardtRadius radius;
   int invalid_in_a_row = 0;
   for (int step = 0; step < max_iterations; ++step) {
     Matrix6 A = at.H;
     for (int k = 0; k < 6; ++k) {
-      A(k, k) += std::clamp(at.H(k, k), kMinDiagonal, kMaxDiagonal) / radius;
+      A(k, k) += radius.damping(at.H(k, k));
     }
     const Vector6 dx = A.llt().solve(-at.g);
     const double model_decrease = -(at.g.dot(dx) + 0.5 * dx.dot(at.H * dx));
@@ -118,8 +108,7 @@ PoseLevenbergMarquardtResult solve_pose_levenberg_marquardt(
         result.usable = false;
         return result;
       }
-      radius /= decrease_factor;
-      decrease_factor *= 2.0;
+      radius.reject();
       ++result.iterations;
       continue;
     }
@@ -134,18 +123,15 @@ PoseLevenbergMarquardtResult solve_pose_levenberg_marquardt(
       if (ratio > kMinRelativeDecrease) {
         result.T_cw = candidate;
         at = next;
-        const double shrink = 1.0 - std::pow(2.0 * ratio - 1.0, 3);
-        radius = std::min(kMaxRadius, radius / std::max(1.0 / 3.0, shrink));
-        decrease_factor = 2.0;
+        radius.accept(ratio);
         ++result.iterations;
         if (at.g.lpNorm<Eigen::Infinity>() <= kGradientTolerance) break;
         continue;
       }
     }
-    radius /= decrease_factor;
-    decrease_factor *= 2.0;
+    radius.reject();
     ++result.iterations;
-    if (radius < kMinRadius) break;
+    if (radius.collapsed()) break;
   }
   return result;
 }

@@ -43,13 +43,14 @@
 #include <memory>
 #include <vector>
 
-#include <ceres/ceres.h>
+#include <ceres/cost_function.h>
 
 #include "motslam/config.h"
 #include "motslam/map/keyframe.h"
 #include "motslam/map/map.h"
 #include "motslam/map/object_map.h"
 #include "motslam/geometry/se3.h"
+#include "motslam/optimization/bundle_problem.h"
 
 namespace motslam {
 
@@ -120,13 +121,10 @@ class ObjectBundleAdjustment {
   /// that fail to evaluate (a point behind a camera) as not valid.
   void bind(double* pose_storage, double* point_storage,
             const std::function<double*(long)>& camera_pose);
-  /// Adds the valid e_fg residuals (with `loss`, null for none) and the priors to `problem`,
-  /// which must take ownership of no cost or loss function: this object owns its cost
-  /// functions until it is destroyed. The object's blocks get `manifold` (poses), constancy
-  /// (held poses) and their elimination group in `ordering` (points 0, poses 1); the camera
-  /// blocks are the caller's.
-  void add_residuals(ceres::Problem& problem, ceres::Manifold* manifold,
-                     ceres::ParameterBlockOrdering& ordering, ceres::LossFunction* loss);
+  /// Adds the valid e_fg residuals (with a Huber loss of `huber_delta`, <= 0 for none) and the
+  /// priors to `problem`, and holds the held poses; this object owns the cost functions until
+  /// it is destroyed. The camera blocks' constancy is the caller's.
+  void add_residuals(BundleProblem& problem, double huber_delta);
   /// Marks the observations with chi2 > 5.991 (or failing) as not valid; with `reset`, first
   /// marks every observation valid.
   void classify(bool reset);

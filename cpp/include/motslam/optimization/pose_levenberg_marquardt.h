@@ -5,11 +5,8 @@
 // Huber loss) with the normal equations summed straight into a 6x6 matrix. Ceres spends most
 // of a tracking solve on its per-residual bookkeeping; this keeps only the arithmetic.
 //
-// The step rules are those of Ceres' default trust-region LM, so both reach the same minimum:
-// (H + diag(H) / radius) dx = -g with the diagonal clamped to [1e-6, 1e32], starting radius
-// 1e4; a step is taken when it achieves more than 1e-3 of the decrease its model predicts,
-// then radius /= max(1/3, 1 - (2 ratio - 1)^3); a refused step divides the radius by a factor
-// that doubles at each refusal in a row. A candidate with a point at or behind
+// The step rules are those of Ceres' default trust-region LM (levenberg_marquardt_radius.h), so
+// both reach the same minimum. A candidate with a point at or behind
 // kMinReprojectionDepth is refused, as Ceres refuses a failed evaluation. It stops at the
 // iteration cap or at Ceres' default function (1e-6), gradient (1e-10) and parameter (1e-8)
 // tolerances. A robust residual is weighted by the loss's first derivative, which is Ceres'
