@@ -1,7 +1,7 @@
 """Bit-for-bit fingerprint of the engine's outputs on fixed inputs, for refactors that must not
 change behaviour: run it before and after, and compare the two JSON files.
 
-    .venv/bin/python scripts/fingerprint.py OUT.json [--cache DIR]
+    .venv/bin/python scripts/fingerprint.py OUT.json [--cache DIR] [--set FIELD=VALUE ...]
 
 Fourteen runs: synthetic urban (1242x375, 50 frames) in the three modes, highway and parked
 (621x188, 40 frames), static (621x188, 30 frames) in the three modes, the replay of the shared
@@ -10,7 +10,8 @@ variants (static objects, point fusion, tentative objects with both object-BA pr
 map) and the real KITTI 06 frames in mono mode. Each run hashes every field of every StepResult,
 the refined trajectory, the map points and the last mapping statistics (times left out). The
 hashes hold on one machine and build; another CPU or compiler may round differently, so this
-is a developer's tool, not a test. Sequences are rendered once into the cache folder.
+is a developer's tool, not a test. Sequences are rendered once into the cache folder. ``--set``
+changes top-level ``Config`` fields in every run (``ba_use_ceres=true``: the reference solver).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from motslam import _core
+from motslam.config_file import settings_from_pairs
 from motslam.data import Sequence
 from motslam.frame import FrameInput
 from motslam.frontends import OracleFrontend, PrecomputedFrontend
@@ -61,9 +63,12 @@ def _digest(h: Any, a: Any) -> None:
     h.update(a.tobytes())
 
 
+SETTINGS: dict[str, Any] = {}  # --set, applied to every run
+
+
 def run(frames: list[FrameInput], camera: _core.PinholeCamera, mode: str, **cfg: Any) -> str:
     """The hash of one run's outputs."""
-    system = System(_core.Config(camera=camera, mode=mode, **cfg))
+    system = System(_core.Config(camera=camera, mode=mode, **{**SETTINGS, **cfg}))
     h = hashlib.sha256()
     for f in frames:
         out = system.step(f)
@@ -97,7 +102,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("out", help="JSON file of the hashes")
     parser.add_argument("--cache", default="/tmp/motslam_fingerprint", help="rendered sequences")
+    parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE")
     args = parser.parse_args()
+    try:
+        SETTINGS.update(settings_from_pairs(args.set))
+    except ValueError as err:
+        parser.error(str(err))
     cache = Path(args.cache)
     result: dict[str, str] = {}
 

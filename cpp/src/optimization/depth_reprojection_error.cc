@@ -6,6 +6,11 @@ namespace motslam {
 
 bool DepthReprojectionError::Evaluate(double const* const* parameters, double* residuals,
                                       double** jacobians) const {
+  return evaluate_through_tangent<3, 2>(*this, {true, false}, parameters, residuals, jacobians);
+}
+
+bool DepthReprojectionError::evaluate_tangent(double const* const* parameters, double* residuals,
+                                              double** jacobians) const {
   const SE3 T_cw = SE3Manifold::from_params(parameters[0]);
   const Eigen::Map<const Eigen::Vector3d> p_w(parameters[1]);
   const Eigen::Vector3d p_c = T_cw * Eigen::Vector3d(p_w);
@@ -25,7 +30,8 @@ bool DepthReprojectionError::Evaluate(double const* const* parameters, double* r
   J_pc(2, 2) -= inv_sigma_ * bf_ * iz * iz;
   const Eigen::Matrix3d J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
-    lift_pose_jacobian<3>(parameters[0], pose_tangent_jacobian<3>(J_pw, p_w), jacobians[0]);
+    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> J_pose(jacobians[0]);
+    J_pose = pose_tangent_jacobian<3>(J_pw, p_w);
   }
   if (jacobians[1] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[1]);

@@ -6,6 +6,12 @@ namespace motslam {
 
 bool ObjectReprojectionError::Evaluate(double const* const* parameters, double* residuals,
                                        double** jacobians) const {
+  return evaluate_through_tangent<2, 3>(*this, {true, true, false}, parameters, residuals,
+                                        jacobians);
+}
+
+bool ObjectReprojectionError::evaluate_tangent(double const* const* parameters, double* residuals,
+                                               double** jacobians) const {
   const SE3 T_cw = SE3Manifold::from_params(parameters[0]);
   const SE3 T_wo = SE3Manifold::from_params(parameters[1]);
   const Eigen::Vector3d p_o = Eigen::Map<const Eigen::Vector3d>(parameters[2]);
@@ -22,11 +28,13 @@ bool ObjectReprojectionError::Evaluate(double const* const* parameters, double* 
   // p_c = R_cw (R_wo p_o + t_wo) + t_cw: T_cw moves p_w, T_wo moves p_o.
   const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
-    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w), jacobians[0]);
+    Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> J_pose(jacobians[0]);
+    J_pose = pose_tangent_jacobian<2>(J_pw, p_w);
   }
   const Eigen::Matrix<double, 2, 3> J_po = J_pw * T_wo.rotation();  // d r / d p_o
   if (jacobians[1] != nullptr) {
-    lift_pose_jacobian<2>(parameters[1], pose_tangent_jacobian<2>(J_po, p_o), jacobians[1]);
+    Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> J_pose(jacobians[1]);
+    J_pose = pose_tangent_jacobian<2>(J_po, p_o);
   }
   if (jacobians[2] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[2]);

@@ -6,6 +6,11 @@ namespace motslam {
 
 bool ReprojectionError::Evaluate(double const* const* parameters, double* residuals,
                                  double** jacobians) const {
+  return evaluate_through_tangent<2, 2>(*this, {true, false}, parameters, residuals, jacobians);
+}
+
+bool ReprojectionError::evaluate_tangent(double const* const* parameters, double* residuals,
+                                         double** jacobians) const {
   const SE3 T_cw = SE3Manifold::from_params(parameters[0]);
   const Eigen::Map<const Eigen::Vector3d> p_w(parameters[1]);
   const Eigen::Vector3d p_c = T_cw * Eigen::Vector3d(p_w);
@@ -17,7 +22,8 @@ bool ReprojectionError::Evaluate(double const* const* parameters, double* residu
   if (!want) return true;
   const Eigen::Matrix<double, 2, 3> J_pw = J_pc * T_cw.rotation();  // d r / d p_w
   if (jacobians[0] != nullptr) {
-    lift_pose_jacobian<2>(parameters[0], pose_tangent_jacobian<2>(J_pw, p_w), jacobians[0]);
+    Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> J_pose(jacobians[0]);
+    J_pose = pose_tangent_jacobian<2>(J_pw, p_w);
   }
   if (jacobians[1] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[1]);

@@ -10,6 +10,7 @@
 
 #include "motslam/geometry/se3.h"
 #include "motslam/optimization/bundle_problem.h"
+#include "motslam/optimization/cost_functions.h"
 #include "motslam/optimization/levenberg_marquardt_radius.h"
 #include "motslam/optimization/se3_manifold.h"
 
@@ -50,6 +51,7 @@ using ConstRowBlock = Eigen::Map<const RowMatrix<Rows, Cols>>;
 
 struct Residual {
   const ceres::CostFunction* cost = nullptr;
+  const TangentCostFunction* tangent = nullptr;  // when the cost function is one
   double huber_delta = 0.0;
   int rows = 0;
   int num_blocks = 0;
@@ -94,6 +96,7 @@ class SchurBundleProblem final : public BundleProblem {
     }
     Residual r;
     r.cost = cost;
+    r.tangent = dynamic_cast<const TangentCostFunction*>(cost);
     r.huber_delta = huber_delta;
     r.rows = cost->num_residuals();
     for (double* block : blocks) {
@@ -279,18 +282,26 @@ bool SchurBundleProblem::evaluate(Linearization& out, bool jacobians) {
   double ambient[kMaxBlocks][kMaxRows * 7];
   for (const Residual& r : residuals_) {
     double* values = out.values.data() + r.offset;
+    // The Jacobians go straight to their place in `values` (r, J_point, J_pose...), but for
+    // a cost function without tangent Jacobians, whose ambient ones are taken to the tangent
+    // below.
     double* jac[kMaxBlocks] = {nullptr, nullptr, nullptr};
     if (jacobians) {
       double* next = values + r.rows;
       if (r.point >= 0) {
-        jac[r.point_block] = next;  // Ceres' row-major rows x 3, stored as it comes
+        jac[r.point_block] = next;
         next += 3 * r.rows;
       }
       for (int k = 0; k < r.num_blocks; ++k) {
-        if (r.free_pose[k] >= 0) jac[k] = ambient[k];
+        if (r.free_pose[k] < 0) continue;
+        jac[k] = r.tangent ? next : ambient[k];
+        next += 6 * r.rows;
       }
     }
-    if (!r.cost->Evaluate(r.blocks, values, jacobians ? jac : nullptr)) return false;
+    double** jac_arg = jacobians ? jac : nullptr;
+    const bool ok = r.tangent ? r.tangent->evaluate_tangent(r.blocks, values, jac_arg)
+                              : r.cost->Evaluate(r.blocks, values, jac_arg);
+    if (!ok) return false;
     double squared = 0.0;
     for (int i = 0; i < r.rows; ++i) squared += values[i] * values[i];
     // Huber's rho on the squared norm and its derivative, which scales the residual and its
@@ -316,9 +327,11 @@ bool SchurBundleProblem::evaluate(Linearization& out, bool jacobians) {
       }
       for (int k = 0; k < r.num_blocks; ++k) {
         if (r.free_pose[k] < 0) continue;
-        const RowBlock<R, 7> amb(ambient[k], r.rows, 7);
         RowBlock<R, 6> jc(next, r.rows, 6);
-        jc.noalias() = amb * plus_jacobians_[static_cast<size_t>(r.free_pose[k])];
+        if (!r.tangent) {
+          const RowBlock<R, 7> amb(ambient[k], r.rows, 7);
+          jc.noalias() = amb * plus_jacobians_[static_cast<size_t>(r.free_pose[k])];
+        }
         if (scale != 1.0) jc *= scale;
         next += 6 * r.rows;
       }

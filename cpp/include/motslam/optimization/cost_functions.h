@@ -60,6 +60,39 @@ Eigen::Matrix<double, Rows, 6> pose_tangent_jacobian(const Eigen::Matrix<double,
   return J;
 }
 
+/// A cost function that also gives its pose blocks' Jacobians in the SE3Manifold tangent. The
+/// built-in bundle solver (bundle_problem.h) reads them, which spares the lift to the 7 ambient
+/// parameters and Ceres' product that takes it back.
+class TangentCostFunction {
+ public:
+  virtual ~TangentCostFunction() = default;
+  /// As ceres::CostFunction::Evaluate, but the Jacobian of a pose block is rows x 6 (row-major)
+  /// with respect to the tangent [v, omega]; a point block's is rows x 3, as Ceres'.
+  virtual bool evaluate_tangent(double const* const* parameters, double* residuals,
+                                double** jacobians) const = 0;
+};
+
+/// Ceres' Evaluate from evaluate_tangent: the pose blocks' Jacobians lifted to the ambient
+/// parameters (lift_pose_jacobian). `is_pose` says which of the Blocks blocks are poses.
+template <int Rows, int Blocks>
+bool evaluate_through_tangent(const TangentCostFunction& cost, const bool (&is_pose)[Blocks],
+                              double const* const* parameters, double* residuals,
+                              double** jacobians) {
+  if (jacobians == nullptr) return cost.evaluate_tangent(parameters, residuals, nullptr);
+  double tangent[Blocks][Rows * 6];
+  double* out[Blocks];
+  for (int k = 0; k < Blocks; ++k) {
+    out[k] = jacobians[k] == nullptr ? nullptr : is_pose[k] ? tangent[k] : jacobians[k];
+  }
+  if (!cost.evaluate_tangent(parameters, residuals, out)) return false;
+  for (int k = 0; k < Blocks; ++k) {
+    if (jacobians[k] == nullptr || !is_pose[k]) continue;
+    const Eigen::Map<const Eigen::Matrix<double, Rows, 6, Eigen::RowMajor>> J(tangent[k]);
+    lift_pose_jacobian<Rows>(parameters[k], J, jacobians[k]);
+  }
+  return true;
+}
+
 namespace detail {
 
 /// Writes inv_sigma * (uv - project(p_c)) and, when J_pc is not null, its derivative with

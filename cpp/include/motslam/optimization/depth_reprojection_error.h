@@ -19,7 +19,7 @@
 namespace motslam {
 
 /// e over (T_cw: 7, p_w: 3) with analytic Jacobians.
-class DepthReprojectionError final : public ceres::SizedCostFunction<3, 7, 3> {
+class DepthReprojectionError final : public ceres::SizedCostFunction<3, 7, 3>, public TangentCostFunction {
  public:
   DepthReprojectionError(const PinholeCamera& camera, const Eigen::Vector2d& uv, double depth,
                          double bf, double inv_sigma = 1.0)
@@ -33,6 +33,8 @@ class DepthReprojectionError final : public ceres::SizedCostFunction<3, 7, 3> {
   /// Fails (returns false) when the point is not in front of the camera.
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  bool evaluate_tangent(double const* const* parameters, double* residuals,
+                        double** jacobians) const override;
 
  private:
   PinholeCamera camera_;

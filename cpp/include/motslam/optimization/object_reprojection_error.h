@@ -16,7 +16,7 @@
 namespace motslam {
 
 /// e_fg over the blocks (T_cw: 7, T_wo: 7, p_o: 3) with analytic Jacobians.
-class ObjectReprojectionError final : public ceres::SizedCostFunction<2, 7, 7, 3> {
+class ObjectReprojectionError final : public ceres::SizedCostFunction<2, 7, 7, 3>, public TangentCostFunction {
  public:
   ObjectReprojectionError(const PinholeCamera& camera, const Eigen::Vector2d& uv,
                           double inv_sigma = 1.0)
@@ -28,6 +28,8 @@ class ObjectReprojectionError final : public ceres::SizedCostFunction<2, 7, 7, 3
   /// Fails (returns false) when the point is not in front of the camera.
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  bool evaluate_tangent(double const* const* parameters, double* residuals,
+                        double** jacobians) const override;
 
  private:
   PinholeCamera camera_;

@@ -17,7 +17,7 @@
 namespace motslam {
 
 /// e_bg over the blocks (T_cw: 7, p_w: 3) with analytic Jacobians.
-class ReprojectionError final : public ceres::SizedCostFunction<2, 7, 3> {
+class ReprojectionError final : public ceres::SizedCostFunction<2, 7, 3>, public TangentCostFunction {
  public:
   ReprojectionError(const PinholeCamera& camera, const Eigen::Vector2d& uv, double inv_sigma = 1.0)
       : camera_(camera), uv_(uv), inv_sigma_(inv_sigma) {}
@@ -29,6 +29,8 @@ class ReprojectionError final : public ceres::SizedCostFunction<2, 7, 3> {
   /// Fails (returns false) when the point is not in front of the camera.
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  bool evaluate_tangent(double const* const* parameters, double* residuals,
+                        double** jacobians) const override;
 
  private:
   PinholeCamera camera_;
