@@ -4,7 +4,7 @@ Usage:
     .venv/bin/python benchmarks/bench_realtime.py [--urban-frames 120] [--seed 0]
         [--replay DIR | --kitti-root ../shared/data/kitti_tracking_train --kitti-seq 0005]
         [--replay-frames 150] [--mode motslam] [--mapping inline thread] [--cv-threads 1]
-        [--pace-fps 10]
+        [--pace-fps 10] [--set FIELD=VALUE ...]
 
 Inputs, at the size they are rendered (KITTI's 1242x375 by default): the synthetic ``urban``
 scenario with the oracle front-end, and a replay of a real KITTI tracking sequence with the
@@ -26,6 +26,8 @@ the same way): each frame waits until its slot after the previous one's ORB timi
 Without it the frames come as fast as the step returns, faster than the camera rate, and a
 mapping thread that cannot keep up skips or cuts its BAs. So each run also prints its camera APE
 against ``poses.txt`` (the RMSE, SE(3) aligned; the BA's corrections included).
+
+``--set`` changes ``Config`` fields in every run (values read as YAML: ``ba_use_ceres=true``).
 """
 
 from __future__ import annotations
@@ -36,11 +38,12 @@ import platform
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
-from motslam import _core
+from motslam.config_file import config_from_dict, settings_from_pairs
 from motslam.data import Sequence
 from motslam.eval.trajectory import evaluate_system
 from motslam.frame import FrameInput
@@ -57,11 +60,14 @@ def measure(
     mode: str,
     mapping: str,
     pace_fps: float = 0.0,
+    settings: dict[str, Any] | None = None,
 ) -> None:
     """Step every input after timing OpenCV's ORB on its image (at ``pace_fps`` frames per
     second when positive); print the ratios and the camera APE."""
     orb = cv2.ORB_create(nfeatures=2000)
-    system = System(_core.Config(camera=seq.camera, mode=mode, mapping=mapping))
+    config = config_from_dict({**(settings or {}), "mode": mode, "mapping": mapping})
+    config.camera = seq.camera
+    system = System(config)
     run_start = time.perf_counter()
     log = StepTimingLog()
     orb_ms: list[float] = []
@@ -157,7 +163,12 @@ def main() -> None:
         default=0.0,
         help="feed the frames at this rate, as a camera (KITTI: 10); 0: as fast as they run",
     )
+    parser.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE")
     args = parser.parse_args()
+    try:
+        settings = settings_from_pairs(args.set)
+    except ValueError as err:
+        parser.error(str(err))
     cv2.setNumThreads(args.cv_threads)
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -186,6 +197,7 @@ def main() -> None:
                     args.mode,
                     mapping,
                     args.pace_fps,
+                    settings,
                 )
         replay = args.replay
         if replay is None and args.kitti_root is not None:
@@ -209,6 +221,7 @@ def main() -> None:
                     args.mode,
                     mapping,
                     args.pace_fps,
+                    settings,
                 )
 
 

@@ -715,10 +715,17 @@ class Config:
     @property
     def ba_threads(self) -> int:
         """
-        Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other core).
+        Ceres threads of the local BA (1: with the mapping thread, the tracking keeps the other core); the built-in solver uses one.
         """
     @ba_threads.setter
     def ba_threads(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None: ...
+    @property
+    def ba_use_ceres(self) -> bool:
+        """
+        Solve the local BA with Ceres' DENSE_SCHUR, the reference, instead of the built-in Schur-complement Levenberg-Marquardt that follows its steps.
+        """
+    @ba_use_ceres.setter
+    def ba_use_ceres(self, arg1: bool) -> None: ...
     @property
     def camera(self) -> PinholeCamera:
         """

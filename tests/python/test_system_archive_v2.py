@@ -47,9 +47,10 @@ def test_a_version_2_file_continues_as_its_build_did(
     )
     system = System.load(archive)
     assert system.config.n_features == expected["config"]["n_features"]
-    # Settings newer than the file keep the behaviour of its build: Ceres' own tolerance, and
-    # world3d filters without the object states' feedback.
+    # Settings newer than the file keep the behaviour of its build: the local BA in Ceres with
+    # its own tolerance, and world3d filters without the object states' feedback.
     assert system.config.ba_function_tolerance == 1e-6
+    assert system.config.ba_use_ceres is True
     assert system.config.world3d_state_feedback is False
     frontend = OracleFrontend(seq)
     steps = expected["steps"]

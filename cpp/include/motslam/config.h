@@ -200,7 +200,7 @@ struct Config {
   /// docs/experiments.md, "Keyframe and BA cost").
   int ba_iterations_robust = 10;
   int ba_iterations_refine = 0;
-  /// Ceres' function_tolerance in the local BA: a round stops once an iteration lowers the
+  /// The local BA's function_tolerance (Ceres' name): a round stops once an iteration lowers the
   /// cost by less than this fraction. 1e-3 rather than Ceres' 1e-6 cuts a keyframe's mapping
   /// by a fifth to a half, for the same synthetic APE and 3D MOTA and a real APE within a few
   /// percent (docs/experiments.md, "Keyframe and BA cost").

@@ -36,10 +36,10 @@ struct Observation {
   bool stereo = false;     // ORB-SLAM's stereo residual: a depth and a virtual baseline
   double chi2 = 0.0;
   bool valid = true;
-  // Set by bind(): the parameter blocks, the point's slot, and the residual.
+  int point_slot = -1;  // the point's place in the point storage
+  // Set by bind(): the parameter blocks and the residual.
   double* pose = nullptr;
   double* point = nullptr;
-  int point_slot = -1;
   std::unique_ptr<ceres::CostFunction> cost;
 };
 
@@ -70,7 +70,6 @@ class LocalBa {
 
  private:
   double* pose_of(long kf_id) { return &pose_storage_[7 * pose_slot_.at(kf_id)]; }
-  double* point_of(long pid) { return &point_storage_[3 * point_slot_.at(pid)]; }
   // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
   static bool is_stereo(const Observation& o) { return o.stereo; }
   std::unique_ptr<ceres::CostFunction> cost_of(const Observation& o) const;
@@ -87,7 +86,7 @@ class LocalBa {
   std::vector<Observation> obs_;
   std::set<long> constant_;
   std::unique_ptr<ObjectBundleAdjustment> fg_;
-  std::map<long, int> pose_slot_, point_slot_;
+  std::map<long, int> pose_slot_;
   std::vector<double> pose_storage_, point_storage_;
 };
 
@@ -107,7 +106,7 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
   std::map<long, int> seen_by;
   for (const auto& [pid, mp] : points_) {
     for (const auto& [kf_id, index] : mp->observations()) {
-      if (!local_.count(kf_id) && map_.keyframe(kf_id)) ++seen_by[kf_id];
+      if (!local_.count(kf_id) && map_.keyframes().count(kf_id)) ++seen_by[kf_id];
     }
   }
   const int max_fixed = config_.max_fixed_keyframes_ba >= 0
@@ -121,19 +120,23 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
     fixed_[id] = map_.keyframe(id);
   }
   result.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed_.size());
+  int point_slot = 0;  // the point's place in points_, which bind() lays out in this order
   for (const auto& [pid, mp] : points_) {
     for (const auto& [kf_id, index] : mp->observations()) {
-      if (!local_.count(kf_id) && !fixed_.count(kf_id)) continue;
-      const Frame& f = map_.keyframe(kf_id)->frame();
+      auto it = local_.find(kf_id);
+      if (it == local_.end() && (it = fixed_.find(kf_id)) == fixed_.end()) continue;
+      const Frame& f = it->second->frame();
       Observation& o = obs_.emplace_back();
       o.kf_id = kf_id;
       o.point_id = pid;
+      o.point_slot = point_slot;
       o.index = index;
       o.uv = f.uv(index);
       o.inv_sigma = std::sqrt(f.inv_sigma2(index));
       o.stereo = use_depth_ && f.has_depth(index);
       if (o.stereo) o.depth = f.depth(index);
     }
+    ++point_slot;
   }
   // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
   // local one does.
@@ -178,14 +181,12 @@ void LocalBa::bind() {
   }
   k = 0;
   for (const auto& [pid, mp] : points_) {
-    point_slot_[pid] = k;
     Eigen::Map<Eigen::Vector3d> p(&point_storage_[3 * k]);
     p = mp->p_w();
     ++k;
   }
   for (auto& o : obs_) {
     o.pose = pose_of(o.kf_id);
-    o.point_slot = point_slot_.at(o.point_id);
     o.point = &point_storage_[3 * o.point_slot];
     o.cost = cost_of(o);
   }
@@ -244,7 +245,7 @@ void LocalBa::classify() {
 
 void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* sharing) {
   bind();
-  // Observations already failing (a point behind a camera) would stop Ceres' first step
+  // Observations already failing (a point behind a camera) would stop the solver's first step
   // (ObjectBundleAdjustment::bind did the same for the foreground ones).
   for (auto& o : obs_) o.valid = std::isfinite(chi2_of(o));
   const std::atomic<bool>* abort = sharing ? sharing->abort : nullptr;
@@ -277,8 +278,10 @@ void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* s
   for (const auto& [id, k] : local_) {
     if (!constant_.count(id)) k->set_T_cw(SE3Manifold::from_params(pose_of(id)));
   }
+  int point_slot = 0;
   for (const auto& [pid, mp] : points_) {
-    if (!mp->bad()) mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(point_of(pid)));
+    if (!mp->bad()) mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(&point_storage_[3 * point_slot]));
+    ++point_slot;
   }
   for (const auto& o : obs_) {
     if (o.valid) continue;

@@ -24,11 +24,10 @@ constexpr int kMaxBlocks = 3;  // the object reprojection error: camera, object 
 
 using Matrix3 = Eigen::Matrix3d;
 using Matrix36 = Eigen::Matrix<double, 3, 6>;
-using Vector6 = Eigen::Matrix<double, 6, 1>;
 using PlusJacobian = Eigen::Matrix<double, 7, 6, Eigen::RowMajor>;
 
-// Calls f.template operator()<Rows>() with the residual's row count fixed at compile time for
-// the reprojection errors (2 and 3 rows), so that their small products are unrolled.
+// Calls f with the residual's row count as a compile-time constant (std::integral_constant) for
+// the reprojection errors' 2 and 3 rows, so that their small products are unrolled.
 template <typename F>
 void with_rows(int rows, F&& f) {
   switch (rows) {
@@ -58,13 +57,13 @@ struct Residual {
   double* blocks[kMaxBlocks] = {nullptr, nullptr, nullptr};
   int pose_slot[kMaxBlocks] = {-1, -1, -1};  // -1: the point block
   int point_slot = -1;                       // -1: no point
+  int point_block = -1;                      // which block is the point
   // Set by prepare(): the free pose index of each block (-1: constant or the point), the
   // point's index and each block's entry among the point's pose couplings, and where the
   // residual's rows and Jacobians lie in a Linearization.
   int free_pose[kMaxBlocks] = {-1, -1, -1};
   int point = -1;
   int coupling[kMaxBlocks] = {-1, -1, -1};
-  int point_block = -1;
   size_t offset = 0;
 };
 

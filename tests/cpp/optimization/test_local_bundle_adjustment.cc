@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <map>
@@ -73,8 +74,10 @@ double mean_point_error(const PlaneMap& s) {
 }
 
 // Points off by 5 cm, the newest keyframe 2 cm off, two observations swapped; the BA with
-// `robust` + `refine` iterations must erase the pair and bring kf2 within `pose_bound` (m).
-void check_disturbed_window(int robust, int refine, double pose_bound) {
+// `robust` + `refine` iterations must erase the pair and bring kf2 within `pose_bound` (m), with
+// the built-in solver or Ceres.
+void check_disturbed_window(int robust, int refine, double pose_bound, bool use_ceres) {
+  SCOPED_TRACE(use_ceres ? "Ceres" : "built-in solver");
   PlaneMap s;
   build(s);
   const auto kf2 = s.window.rbegin()->second;
@@ -107,6 +110,7 @@ void check_disturbed_window(int robust, int refine, double pose_bound) {
   config.orb = plane_orb();
   config.ba_iterations_robust = robust;
   config.ba_iterations_refine = refine;
+  config.ba_use_ceres = use_ceres;
   const SE3 T0 = s.window.begin()->second->T_cw();
   const std::optional<LocalBaResult> r =
       local_bundle_adjustment(config, s.map, nullptr, *kf2, s.window);
@@ -135,12 +139,15 @@ void check_disturbed_window(int robust, int refine, double pose_bound) {
 // Huber loss until it is erased (measured 7.9 mm from the truth).
 TEST(LocalBundleAdjustment, BringsDisturbedPointsBackAndErasesMismatches) {
   const Config defaults;
-  check_disturbed_window(defaults.ba_iterations_robust, defaults.ba_iterations_refine, 0.01);
+  for (bool ceres : {false, true}) {
+    check_disturbed_window(defaults.ba_iterations_robust, defaults.ba_iterations_refine, 0.01,
+                           ceres);
+  }
 }
 
 // ORB-SLAM2's second round without the outliers takes kf2 to within 2 mm.
 TEST(LocalBundleAdjustment, ASecondRoundWithoutTheOutliersRefinesThePose) {
-  check_disturbed_window(5, 10, 0.002);
+  for (bool ceres : {false, true}) check_disturbed_window(5, 10, 0.002, ceres);
 }
 
 // The disturbance of the test above without the swapped pair: points off by 5 cm, the newest
@@ -157,8 +164,11 @@ std::shared_ptr<KeyFrame> disturbed(PlaneMap& s) {
   return kf2;
 }
 
-TEST(LocalBundleAdjustment, SharingTheMapGivesTheSameResultAndAnAbortStopsIt) {
+class LocalBundleAdjustmentSolvers : public ::testing::TestWithParam<bool> {};
+
+TEST_P(LocalBundleAdjustmentSolvers, SharingTheMapGivesTheSameResultAndAnAbortStopsIt) {
   Config config;
+  config.ba_use_ceres = GetParam();
   config.camera = plane_camera();
   config.orb = plane_orb();
   PlaneMap alone, shared, aborted;
@@ -182,7 +192,7 @@ TEST(LocalBundleAdjustment, SharingTheMapGivesTheSameResultAndAnAbortStopsIt) {
   EXPECT_EQ(a->outliers, b->outliers);
   EXPECT_LT((kf_shared->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.002);
 
-  // A newer keyframe queued before the solve: Ceres stops after its iteration 0, so nothing
+  // A newer keyframe queued before the solve: the solve stops after its iteration 0, so nothing
   // moves, the second round is skipped, and the result says so.
   abort.store(true);
   std::map<long, Eigen::Vector3d> before;
@@ -197,6 +207,29 @@ TEST(LocalBundleAdjustment, SharingTheMapGivesTheSameResultAndAnAbortStopsIt) {
   EXPECT_NEAR((kf_aborted->T_cw().translation() - pose_at(0.6).translation()).norm(), 0.02,
               1e-9);
   for (const auto& [id, mp] : aborted.map.points()) EXPECT_EQ(mp->p_w(), before.at(id)) << id;
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltInAndCeres, LocalBundleAdjustmentSolvers, ::testing::Bool());
+
+// The two solvers on the same window: the same outliers, and poses and points that agree to
+// rounding (the solvers' own comparison: test_schur_bundle_problem.cc).
+TEST(LocalBundleAdjustment, TheBuiltInSolverGivesCeresResult) {
+  PlaneMap ours, ceres;
+  const auto kf_ours = disturbed(ours), kf_ceres = disturbed(ceres);
+  Config config;
+  config.camera = plane_camera();
+  config.orb = plane_orb();
+  const auto a = local_bundle_adjustment(config, ours.map, nullptr, *kf_ours, ours.window);
+  config.ba_use_ceres = true;
+  const auto b = local_bundle_adjustment(config, ceres.map, nullptr, *kf_ceres, ceres.window);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->outliers, b->outliers);
+  EXPECT_LT((kf_ours->T_cw().matrix() - kf_ceres->T_cw().matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  double worst = 0.0;
+  for (const auto& [id, mp] : ours.map.points()) {
+    worst = std::max(worst, (mp->p_w() - ceres.map.point(id)->p_w()).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-7);
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 #pragma once
 
 // The local bundle adjustment on the keyframes (ORB-SLAM's Optimizer::LocalBundleAdjustment),
-// in Ceres: a window of free keyframes, the points they see, and the other keyframes observing
+// (bundle_problem.h): a window of free keyframes, the points they see, and the other keyframes observing
 // those points held fixed (at most Config::max_fixed_keyframes_ba of them), with the map's first
 // keyframe as the gauge. Two rounds: Huber loss, then without it and without the observations
 // found outliers (chi2 above kChi2TwoDof, kChi2ThreeDof with a depth); the observations still
@@ -23,7 +23,7 @@
 namespace motslam {
 
 /// Config.mapping "thread" (slam/mapping_thread.h): how a local BA shares the map with the
-/// tracking thread. The problem is collected and bound under the map lock; the Ceres solves and
+/// tracking thread. The problem is collected and bound under the map lock; the solves and
 /// the chi-square tests between them read only the BA's own copies (poses, points and each
 /// observation's keypoint), so the lock is released for them and taken again to write back.
 struct MapSharing {

@@ -4,7 +4,7 @@
 // it (Config.mapping "inline") or on the mapping thread (slam/mapping_thread.h): its
 // observations and the covisibility graph are updated, recent points culled, new background
 // points triangulated with the best covisible keyframes (kMotslam and kMono; kRgbd makes every
-// point from depth), a local bundle adjustment in Ceres refines the window, redundant
+// point from depth), a local bundle adjustment refines the window, redundant
 // keyframes are culled, and (Config.max_keyframes) the oldest keyframes beyond the bound are
 // forgotten.
 
@@ -64,7 +64,7 @@ class LocalMapper {
 
   /// Integrates keyframe `kf` (already in the map) and refines its neighbourhood.
   ///
-  /// With `sharing` (thread mode, called with sharing->map_lock held): the Ceres solves run
+  /// With `sharing` (thread mode, called with sharing->map_lock held): the BA solves run
   /// without the lock (local_bundle_adjustment.h); while keyframes wait in the queue
   /// (sharing->queued > 0), point fusion, the local BA and keyframe culling are skipped, as
   /// ORB-SLAM's LocalMapping::Run does, so the mapper catches up; a keyframe no longer in the
@@ -81,7 +81,7 @@ class LocalMapper {
   /// its best covisible keyframes free (up to max_local_keyframes_ba), the other keyframes
   /// observing their points fixed, as is the map's first keyframe. Two rounds (Huber, then
   /// without the outliers and the robust loss); observations with chi2 > 5.991 are erased
-  /// after. With an object map (see the constructor) the same Ceres problem also holds the
+  /// after. With an object map (see the constructor) the same problem also holds the
   /// foreground part of the object local BA: e_fg over the objects kf observes, in the object
   /// co-visible keyframes (F'). Its counts go to last_stats().
   void local_bundle_adjustment(KeyFrame& kf, const MapSharing* sharing = nullptr);

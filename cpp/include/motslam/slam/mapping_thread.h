@@ -8,7 +8,7 @@
 //  - the map lock (the System's, passed in): the Map with its keyframes, points, observations
 //    and covisibility graph, the ObjectMap, the object tracker's state and the LocalMapper's.
 //    The tracking thread holds it from the camera tracking to the end of its step; this thread
-//    holds it for all of process() but the Ceres solves (local_bundle_adjustment.h) and the
+//    holds it for all of process() but the BA solves (local_bundle_adjustment.h) and the
 //    triangulation searches (on copies), so a step waits for the mapper's bookkeeping, never
 //    for a solve.
 //  - queue_mutex_: the keyframe queue, the busy flag, the counters and the last stats. It is
