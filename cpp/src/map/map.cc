@@ -93,18 +93,24 @@ void Map::update_point(MapPoint& mp) const {
 
 void Map::update_view(MapPoint& mp) const {
   if (mp.bad() || mp.observations().empty()) return;
+  // Raw lookups: a local BA refreshes every point of its window, and shared_ptr copies per
+  // observation were a large part of that.
+  auto find = [this](long id) -> const KeyFrame* {
+    const auto it = keyframes_.find(id);
+    return it == keyframes_.end() ? nullptr : it->second.get();
+  };
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   bool any = false;
   for (const auto& [kf_id, index] : mp.observations()) {
-    const auto kf = keyframe(kf_id);
+    const KeyFrame* kf = find(kf_id);
     if (!kf) continue;
     normal += (mp.p_w() - kf->frame().centre()).normalized();
     any = true;
   }
   if (!any) return;
-  auto ref = keyframe(mp.reference_keyframe_id());
+  const KeyFrame* ref = find(mp.reference_keyframe_id());
   if (!ref || !mp.observed_by(ref->id())) {
-    ref = keyframe(mp.observations().begin()->first);
+    ref = find(mp.observations().begin()->first);
     if (!ref) return;
     mp.set_reference_keyframe_id(ref->id());
   }

@@ -82,7 +82,7 @@ class LocalBa {
   const double bf_;
   const bool use_depth_;
   std::map<long, std::shared_ptr<KeyFrame>> local_, fixed_;
-  std::map<long, std::shared_ptr<MapPoint>> points_;
+  std::vector<std::shared_ptr<MapPoint>> points_;  // ascending id
   std::vector<Observation> obs_;
   std::set<long> constant_;
   std::unique_ptr<ObjectBundleAdjustment> fg_;
@@ -93,18 +93,26 @@ class LocalBa {
 bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<KeyFrame>>& window,
                       LocalBaResult& result) {
   local_ = window;
+  // The window's points in id order, each once (sorting the keyframes' slots is cheaper than
+  // an ordered map of shared pointers).
+  std::vector<const std::shared_ptr<MapPoint>*> seen;
   for (const auto& [id, k] : local_) {
     const Frame& f = k->frame();
     for (int i = 0; i < f.size(); ++i) {
-      const auto& mp = f.map_point(i);
-      if (usable(mp)) points_[mp->id()] = mp;
+      if (usable(f.map_point(i))) seen.push_back(&f.map_point(i));
     }
   }
+  std::sort(seen.begin(), seen.end(), [](auto* a, auto* b) { return (*a)->id() < (*b)->id(); });
+  seen.erase(std::unique(seen.begin(), seen.end(),
+                         [](auto* a, auto* b) { return (*a)->id() == (*b)->id(); }),
+             seen.end());
+  points_.reserve(seen.size());
+  for (const auto* mp : seen) points_.push_back(*mp);
   // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
   // max_fixed_keyframes_ba of them (< 0: twice the free ones), those seeing most points first
   // (the lower id on ties); observations by the rest are left out.
   std::map<long, int> seen_by;
-  for (const auto& [pid, mp] : points_) {
+  for (const auto& mp : points_) {
     for (const auto& [kf_id, index] : mp->observations()) {
       if (!local_.count(kf_id) && map_.keyframes().count(kf_id)) ++seen_by[kf_id];
     }
@@ -121,14 +129,14 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
   }
   result.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed_.size());
   int point_slot = 0;  // the point's place in points_, which bind() lays out in this order
-  for (const auto& [pid, mp] : points_) {
+  for (const auto& mp : points_) {
     for (const auto& [kf_id, index] : mp->observations()) {
       auto it = local_.find(kf_id);
       if (it == local_.end() && (it = fixed_.find(kf_id)) == fixed_.end()) continue;
       const Frame& f = it->second->frame();
       Observation& o = obs_.emplace_back();
       o.kf_id = kf_id;
-      o.point_id = pid;
+      o.point_id = mp->id();
       o.point_slot = point_slot;
       o.index = index;
       o.uv = f.uv(index);
@@ -180,7 +188,7 @@ void LocalBa::bind() {
     SE3Manifold::to_params(map_.keyframe(id)->T_cw(), &pose_storage_[7 * slot]);
   }
   k = 0;
-  for (const auto& [pid, mp] : points_) {
+  for (const auto& mp : points_) {
     Eigen::Map<Eigen::Vector3d> p(&point_storage_[3 * k]);
     p = mp->p_w();
     ++k;
@@ -279,7 +287,7 @@ void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* s
     if (!constant_.count(id)) k->set_T_cw(SE3Manifold::from_params(pose_of(id)));
   }
   int point_slot = 0;
-  for (const auto& [pid, mp] : points_) {
+  for (const auto& mp : points_) {
     if (!mp->bad()) mp->set_p_w(Eigen::Map<const Eigen::Vector3d>(&point_storage_[3 * point_slot]));
     ++point_slot;
   }
@@ -292,7 +300,7 @@ void LocalBa::run(const KeyFrame& kf, LocalBaResult& result, const MapSharing* s
     }
   }
   // erase_observation refreshed the descriptors of the points it touched; the others' stay.
-  for (const auto& [pid, mp] : points_) map_.update_view(*mp);
+  for (const auto& mp : points_) map_.update_view(*mp);
   result.solved = true;
   if (fg_) {
     fg_->finish();
