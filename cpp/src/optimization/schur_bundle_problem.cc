@@ -398,9 +398,12 @@ bool SchurBundleProblem::solve_step(const LevenbergMarquardtRadius& radius) {
   for (size_t p = 0; p < h_points_.size(); ++p) {
     Matrix3 a = h_points_[p];
     for (int k = 0; k < 3; ++k) a(k, k) += radius.damping(h_points_[p](k, k));
-    const Eigen::LLT<Matrix3> llt(a);
-    if (llt.info() != Eigen::Success) return false;
-    inverses_[p] = llt.solve(Matrix3::Identity());
+    // The damped block is symmetric positive definite unless the problem is broken: a closed
+    // form inverse, checked by its determinant.
+    bool invertible = false;
+    double determinant = 0.0;
+    a.computeInverseAndDetWithCheck(inverses_[p], determinant, invertible, 0.0);
+    if (!invertible || !(determinant > 0.0)) return false;
     const Matrix3& inv = inverses_[p];
     const Eigen::Vector3d b = inv * g_points_[p];
     const int begin = coupling_begin_[p], end = coupling_begin_[p + 1];
@@ -411,10 +414,12 @@ bool SchurBundleProblem::solve_step(const LevenbergMarquardtRadius& radius) {
       const Matrix36& w = couplings_[static_cast<size_t>(i)];
       const Eigen::Index c = 6 * coupling_pose_[static_cast<size_t>(i)];
       rhs.segment<6>(c).noalias() += w.transpose() * b;
+      const Matrix36 wt_rows = w;  // a fixed-size copy: the products below stay unrolled
       for (int j = i; j < end; ++j) {
         const Eigen::Index d = 6 * coupling_pose_[static_cast<size_t>(j)];
-        reduced_.block<6, 6>(c, d).noalias() -=
-            w.transpose() * scaled_couplings_[static_cast<size_t>(j)];
+        Eigen::Matrix<double, 6, 6> update;
+        update.noalias() = wt_rows.transpose() * scaled_couplings_[static_cast<size_t>(j)];
+        reduced_.block<6, 6>(c, d) -= update;
       }
     }
   }
