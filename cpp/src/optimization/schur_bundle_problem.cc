@@ -379,10 +379,13 @@ void SchurBundleProblem::accumulate(const Linearization& at) {
           const ConstRowBlock6 jl(jc_data[l], r.rows, 6);
           const Eigen::Index d = 6 * r.free_pose[l];
           // The upper triangle: block (min, max).
+          Eigen::Matrix<double, 6, 6> product;  // fixed-size, as in solve_step
           if (d <= c) {
-            h_poses_.block<6, 6>(d, c).noalias() += jl.transpose() * jc;
+            product.noalias() = jl.transpose() * jc;
+            h_poses_.block<6, 6>(d, c) += product;
           } else {
-            h_poses_.block<6, 6>(c, d).noalias() += jc.transpose() * jl;
+            product.noalias() = jc.transpose() * jl;
+            h_poses_.block<6, 6>(c, d) += product;
           }
         }
       }
@@ -414,7 +417,9 @@ bool SchurBundleProblem::solve_step(const LevenbergMarquardtRadius& radius) {
       const Matrix36& w = couplings_[static_cast<size_t>(i)];
       const Eigen::Index c = 6 * coupling_pose_[static_cast<size_t>(i)];
       rhs.segment<6>(c).noalias() += w.transpose() * b;
-      const Matrix36 wt_rows = w;  // a fixed-size copy: the products below stay unrolled
+      // Each update goes through a fixed-size matrix, which keeps the product unrolled; a
+      // product straight into the dynamic matrix's block was slower.
+      const Matrix36 wt_rows = w;
       for (int j = i; j < end; ++j) {
         const Eigen::Index d = 6 * coupling_pose_[static_cast<size_t>(j)];
         Eigen::Matrix<double, 6, 6> update;
