@@ -34,7 +34,9 @@ struct BundleSolveOptions {
 /// What a solve did.
 struct BundleSolveSummary {
   bool aborted = false;  ///< `abort` stopped it
-  int iterations = 0;    ///< Ceres' count: steps taken and refused (the start not counted)
+  /// Ceres' count (successful + unsuccessful steps): 1 for the start, plus each step taken or
+  /// refused.
+  int iterations = 0;
   double initial_cost = 0.0, final_cost = 0.0;  ///< 0.5 sum rho(|r|^2)
 };
 
