@@ -160,9 +160,9 @@ class SchurBundleProblem final : public BundleProblem {
   // Numbers the free poses and the points, the couplings of each point with its free poses,
   // and the layout of a Linearization.
   void prepare();
-  // The residuals (and with `jacobians` their tangent Jacobians) at the blocks' values; false
-  // when a cost function fails (a point at or behind a camera).
-  bool evaluate(Linearization& out, bool jacobians);
+  // The residuals and their tangent Jacobians at the blocks' values (a candidate's too: most
+  // steps are taken); false when a cost function fails (a point at or behind a camera).
+  bool evaluate(Linearization& out);
   // The Gauss-Newton blocks and the gradient from a Linearization.
   void accumulate(const Linearization& at);
   // Solves the damped system by the points' Schur complement into dx_ (poses, then points);
@@ -269,14 +269,12 @@ void SchurBundleProblem::prepare() {
   prepared_ = true;
 }
 
-bool SchurBundleProblem::evaluate(Linearization& out, bool jacobians) {
+bool SchurBundleProblem::evaluate(Linearization& out) {
   out.values.resize(values_size_);
   out.cost = 0.0;
-  if (jacobians) {
-    const SE3Manifold manifold;
-    for (size_t c = 0; c < free_pose_slot_.size(); ++c) {
-      manifold.PlusJacobian(pose_block(static_cast<int>(c)), plus_jacobians_[c].data());
-    }
+  const SE3Manifold manifold;
+  for (size_t c = 0; c < free_pose_slot_.size(); ++c) {
+    manifold.PlusJacobian(pose_block(static_cast<int>(c)), plus_jacobians_[c].data());
   }
   double ambient[kMaxBlocks][kMaxRows * 7];
   for (const Residual& r : residuals_) {
@@ -285,21 +283,18 @@ bool SchurBundleProblem::evaluate(Linearization& out, bool jacobians) {
     // a cost function without tangent Jacobians, whose ambient ones are taken to the tangent
     // below.
     double* jac[kMaxBlocks] = {nullptr, nullptr, nullptr};
-    if (jacobians) {
-      double* next = values + r.rows;
-      if (r.point >= 0) {
-        jac[r.point_block] = next;
-        next += 3 * r.rows;
-      }
-      for (int k = 0; k < r.num_blocks; ++k) {
-        if (r.free_pose[k] < 0) continue;
-        jac[k] = r.tangent ? next : ambient[k];
-        next += 6 * r.rows;
-      }
+    double* place = values + r.rows;
+    if (r.point >= 0) {
+      jac[r.point_block] = place;
+      place += 3 * r.rows;
     }
-    double** jac_arg = jacobians ? jac : nullptr;
-    const bool ok = r.tangent ? r.tangent->evaluate_tangent(r.blocks, values, jac_arg)
-                              : r.cost->Evaluate(r.blocks, values, jac_arg);
+    for (int k = 0; k < r.num_blocks; ++k) {
+      if (r.free_pose[k] < 0) continue;
+      jac[k] = r.tangent ? place : ambient[k];
+      place += 6 * r.rows;
+    }
+    const bool ok = r.tangent ? r.tangent->evaluate_tangent(r.blocks, values, jac)
+                              : r.cost->Evaluate(r.blocks, values, jac);
     if (!ok) return false;
     double squared = 0.0;
     for (int i = 0; i < r.rows; ++i) squared += values[i] * values[i];
@@ -313,7 +308,6 @@ bool SchurBundleProblem::evaluate(Linearization& out, bool jacobians) {
       rho1 = std::max(std::numeric_limits<double>::min(), delta / norm);
     }
     out.cost += 0.5 * rho;
-    if (!jacobians) continue;
     const double scale = rho1 == 1.0 ? 1.0 : std::sqrt(rho1);
     with_rows(r.rows, [&](auto rows_tag) {
       constexpr int R = decltype(rows_tag)::value;
@@ -516,7 +510,7 @@ BundleSolveSummary SchurBundleProblem::solve(const BundleSolveOptions& options) 
   if (!prepared_) prepare();
   BundleSolveSummary summary;
   Linearization at, next;
-  if (!evaluate(at, true)) {
+  if (!evaluate(at)) {
     summary.initial_cost = summary.final_cost = std::numeric_limits<double>::infinity();
     return summary;
   }
@@ -554,7 +548,7 @@ BundleSolveSummary SchurBundleProblem::solve(const BundleSolveOptions& options) 
       restore_parameters(saved);
       break;
     }
-    if (evaluate(next, true)) {
+    if (evaluate(next)) {
       // Ceres ends here, before taking the step, when the cost barely changes.
       if (std::abs(at.cost - next.cost) <= options.function_tolerance * at.cost) {
         restore_parameters(saved);
