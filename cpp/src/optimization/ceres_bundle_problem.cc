@@ -1,6 +1,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <vector>
 
 #include <ceres/ceres.h>
@@ -58,7 +59,7 @@ class CeresBundleProblem final : public BundleProblem {
   }
 
   void set_constant(const double* pose) override {
-    constant_[pose] = true;
+    constant_.insert(pose);
     double* block = const_cast<double*>(pose);
     if (problem_.HasParameterBlock(block)) problem_.SetParameterBlockConstant(block);
   }
@@ -115,7 +116,7 @@ class CeresBundleProblem final : public BundleProblem {
   std::map<double, std::unique_ptr<ceres::HuberLoss>> losses_;
   ceres::Problem problem_;
   std::shared_ptr<ceres::ParameterBlockOrdering> ordering_;
-  std::map<const double*, bool> constant_;
+  std::set<const double*> constant_;
 };
 
 }  // namespace

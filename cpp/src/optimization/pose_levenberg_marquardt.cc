@@ -36,7 +36,6 @@ bool linearize(const PinholeCamera& cam, const SE3& T_cw, const std::vector<Resi
                double huber_delta, Linearization& out) {
   const Eigen::Matrix3d R = T_cw.rotation();
   const Eigen::Vector3d& t = T_cw.translation();
-  const double delta2 = huber_delta * huber_delta;
   Matrix6 H = Matrix6::Zero();
   Vector6 g = Vector6::Zero();
   double cost = 0.0;
@@ -45,15 +44,9 @@ bool linearize(const PinholeCamera& cam, const SE3& T_cw, const std::vector<Resi
     double r[2];
     Eigen::Matrix<double, 2, 3> J_pc;
     if (!detail::weighted_reprojection(cam, res.uv, res.inv_sigma, p_c, r, &J_pc)) return false;
-    const double s = r[0] * r[0] + r[1] * r[1];
-    double weight = 1.0;
-    if (huber_delta > 0.0 && s > delta2) {
-      const double norm = std::sqrt(s);
-      cost += 0.5 * (2.0 * huber_delta * norm - delta2);
-      weight = huber_delta / norm;
-    } else {
-      cost += 0.5 * s;
-    }
+    const HuberTerms huber = huber_terms(r[0] * r[0] + r[1] * r[1], huber_delta);
+    cost += 0.5 * huber.rho;
+    const double weight = huber.weight;
     const Eigen::Matrix<double, 2, 6> J = pose_tangent_jacobian<2>(J_pc * R, res.p_w);
     const Eigen::Map<const Eigen::Vector2d> rv(r);
     H.noalias() += weight * (J.transpose() * J);
@@ -71,7 +64,7 @@ bool step_below_parameter_tolerance(const SE3& from, const SE3& to) {
   SE3Manifold::to_params(from, x);
   SE3Manifold::to_params(to, y);
   const Eigen::Map<const Eigen::Matrix<double, SE3Manifold::kAmbient, 1>> xv(x), yv(y);
-  return (xv - yv).norm() <= kParameterTolerance * (xv.norm() + kParameterTolerance);
+  return below_parameter_tolerance((xv - yv).norm(), xv.norm());
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -22,7 +23,6 @@ class CeresPass {
  public:
   CeresPass(const PinholeCamera& camera, const PoseOptimizerOptions& options,
             const std::vector<PoseCorrespondence>& correspondences) {
-    if (!options.use_ceres) return;
     costs_.resize(correspondences.size());
     for (size_t i = 0; i < correspondences.size(); ++i) {
       const PoseCorrespondence& c = correspondences[i];
@@ -117,7 +117,9 @@ PoseOptimizationResult PoseOptimizer::optimize(
   if (num_active < options_.min_inliers) return result;
   const std::vector<bool> in_front_at_init = active;
 
-  CeresPass ceres_pass(camera_, options_, correspondences);
+  // Built only for the reference: tracking runs this several times a frame.
+  std::optional<CeresPass> ceres_pass;
+  if (options_.use_ceres) ceres_pass.emplace(camera_, options_, correspondences);
   SE3 current = T_cw_init;
   bool ok = true;
   std::vector<int> used;
@@ -135,7 +137,7 @@ PoseOptimizationResult PoseOptimizer::optimize(
     if (static_cast<int>(used.size()) < options_.min_inliers) break;
     const double huber = pass < options_.robust_passes ? options_.huber_delta : 0.0;
     const PoseLevenbergMarquardtResult solved =
-        options_.use_ceres ? ceres_pass.solve(start, used, huber)
+        ceres_pass ? ceres_pass->solve(start, used, huber)
                            : solve_pose_levenberg_marquardt(camera_, start, correspondences, used,
                                                             huber, options_.iterations_per_pass);
     if (!solved.usable) {

@@ -187,7 +187,9 @@ class SchurBundleProblem final : public BundleProblem {
   std::vector<int> free_pose_slot_, point_slot_;
   std::vector<int> coupling_begin_, coupling_pose_;  // per point, its free poses (ascending)
   size_t values_size_ = 0;
-  std::vector<PlusJacobian> plus_jacobians_;  // per free pose, at the linearization point
+  // Per free pose, at the linearization point, for cost functions with ambient Jacobians only.
+  bool any_ambient_ = false;
+  std::vector<PlusJacobian> plus_jacobians_;
 
   // The Gauss-Newton blocks: H_pp and g_p per point, W = J_p^T J_c per coupling, and the
   // dense pose part (upper triangle) with its gradient.
@@ -256,6 +258,8 @@ void SchurBundleProblem::prepare() {
     }
   }
   values_size_ = offset;
+  any_ambient_ = std::any_of(residuals_.begin(), residuals_.end(),
+                             [](const Residual& r) { return r.tangent == nullptr; });
   const size_t n_free = free_pose_slot_.size();
   plus_jacobians_.resize(n_free);
   h_points_.resize(n_points);
@@ -272,9 +276,11 @@ void SchurBundleProblem::prepare() {
 bool SchurBundleProblem::evaluate(Linearization& out) {
   out.values.resize(values_size_);
   out.cost = 0.0;
-  const SE3Manifold manifold;
-  for (size_t c = 0; c < free_pose_slot_.size(); ++c) {
-    manifold.PlusJacobian(pose_block(static_cast<int>(c)), plus_jacobians_[c].data());
+  if (any_ambient_) {
+    const SE3Manifold manifold;
+    for (size_t c = 0; c < free_pose_slot_.size(); ++c) {
+      manifold.PlusJacobian(pose_block(static_cast<int>(c)), plus_jacobians_[c].data());
+    }
   }
   double ambient[kMaxBlocks][kMaxRows * 7];
   for (const Residual& r : residuals_) {
@@ -298,17 +304,10 @@ bool SchurBundleProblem::evaluate(Linearization& out) {
     if (!ok) return false;
     double squared = 0.0;
     for (int i = 0; i < r.rows; ++i) squared += values[i] * values[i];
-    // Huber's rho on the squared norm and its derivative, which scales the residual and its
-    // Jacobian by sqrt(rho'): Ceres' correction when rho'' <= 0.
-    double rho = squared, rho1 = 1.0;
-    const double delta = r.huber_delta;
-    if (delta > 0.0 && squared > delta * delta) {
-      const double norm = std::sqrt(squared);
-      rho = 2.0 * delta * norm - delta * delta;
-      rho1 = std::max(std::numeric_limits<double>::min(), delta / norm);
-    }
-    out.cost += 0.5 * rho;
-    const double scale = rho1 == 1.0 ? 1.0 : std::sqrt(rho1);
+    // The weight rho' scales the residual and its Jacobian by sqrt(rho').
+    const HuberTerms huber = huber_terms(squared, r.huber_delta);
+    out.cost += 0.5 * huber.rho;
+    const double scale = huber.weight == 1.0 ? 1.0 : std::sqrt(huber.weight);
     with_rows(r.rows, [&](auto rows_tag) {
       constexpr int R = decltype(rows_tag)::value;
       RowBlock<R, 1> res(values, r.rows, 1);
@@ -544,7 +543,7 @@ BundleSolveSummary SchurBundleProblem::solve(const BundleSolveOptions& options) 
       step_norm += (candidate[i] - saved[i]) * (candidate[i] - saved[i]);
       x_norm += saved[i] * saved[i];
     }
-    if (std::sqrt(step_norm) <= kParameterTolerance * (std::sqrt(x_norm) + kParameterTolerance)) {
+    if (below_parameter_tolerance(std::sqrt(step_norm), std::sqrt(x_norm))) {
       restore_parameters(saved);
       break;
     }

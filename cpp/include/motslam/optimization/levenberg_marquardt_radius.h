@@ -7,10 +7,12 @@
 // Each step solves (H + diag(H) / radius) dx = -g, the diagonal clamped to [1e-6, 1e32], from a
 // radius of 1e4. A step is taken when it achieves more than 1e-3 of the decrease its model
 // predicts, and then radius /= max(1/3, 1 - (2 ratio - 1)^3); a refused step divides the radius
-// by a factor that doubles at each refusal in a row.
+// by a factor that doubles at each refusal in a row. A Huber residual is weighted by rho', which
+// is Ceres' correction for a loss whose second derivative is not positive, as Huber's.
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace motslam {
 
@@ -22,6 +24,25 @@ inline constexpr double kGradientTolerance = 1e-10;
 inline constexpr double kParameterTolerance = 1e-8;
 inline constexpr int kMaxConsecutiveInvalidSteps = 5;
 }  // namespace lm_defaults
+
+/// Ceres' parameter tolerance: a step of norm `step_norm` from parameters of norm `x_norm` (both
+/// over the ambient parameters) is too small to take.
+inline bool below_parameter_tolerance(double step_norm, double x_norm) {
+  return step_norm <= lm_defaults::kParameterTolerance * (x_norm + lm_defaults::kParameterTolerance);
+}
+
+/// Huber's loss on a squared residual norm (delta <= 0: none): rho, the cost's term, and rho',
+/// the weight of the residual's Gauss-Newton terms.
+struct HuberTerms {
+  double rho;
+  double weight;
+};
+inline HuberTerms huber_terms(double squared, double delta) {
+  if (!(delta > 0.0) || squared <= delta * delta) return {squared, 1.0};
+  const double norm = std::sqrt(squared);
+  return {2.0 * delta * norm - delta * delta,
+          std::max(std::numeric_limits<double>::min(), delta / norm)};
+}
 
 /// The trust region of one solve.
 class LevenbergMarquardtRadius {

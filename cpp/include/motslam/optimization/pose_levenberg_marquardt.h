@@ -9,8 +9,7 @@
 // both reach the same minimum. A candidate with a point at or behind
 // kMinReprojectionDepth is refused, as Ceres refuses a failed evaluation. It stops at the
 // iteration cap or at Ceres' default function (1e-6), gradient (1e-10) and parameter (1e-8)
-// tolerances. A robust residual is weighted by the loss's first derivative, which is Ceres'
-// correction for a loss whose second derivative is zero, as Huber's is.
+// tolerances.
 
 #include <vector>
 
