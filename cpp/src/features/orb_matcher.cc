@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "motslam/features/epipolar_band_grid.h"
+
 namespace motslam {
 
 namespace {
@@ -24,6 +26,10 @@ void require_descriptors(const cv::Mat& d, const char* name) {
                               std::to_string(d.rows) + " x " + std::to_string(d.cols) +
                               " of type " + std::to_string(d.type()));
 }
+
+// Cells of the triangulation search's grid: a band is at most about 15 px wide (chi2 3.84 at
+// the eighth level), so a column of cells holds little outside it.
+constexpr double kTriangulationCellPx = 16.0;
 
 }  // namespace
 
@@ -337,22 +343,30 @@ std::vector<DescriptorMatch> search_for_triangulation(
     const std::vector<int>& candidates1, const std::vector<cv::KeyPoint>& keypoints2,
     const cv::Mat& descriptors2, const std::vector<int>& candidates2, const Eigen::Matrix3d& F21,
     const Eigen::Vector2d& epipole2, const TriangulationSearchParams& params) {
-  // The second view's candidates away from the epipole, in their order, with their octave's
-  // scale: that test does not depend on the first keypoint. The epipolar test then comes
-  // before the descriptor distance, as it rejects most pairs for less.
+  // The second view's candidates away from the epipole, with their octave's scale, bucketed so
+  // that each first keypoint visits only the cells its epipolar band crosses: that test does
+  // not depend on the first keypoint. Ties on distance go to the earliest candidate in
+  // candidates2, as in a scan in that order.
   struct Candidate {
     int index;
     double x, y, scale;
   };
   std::vector<Candidate> far_from_epipole;
+  std::vector<BandGridPoint> positions;
   far_from_epipole.reserve(candidates2.size());
+  positions.reserve(candidates2.size());
+  double max_scale = 0.0;
   for (int i2 : candidates2) {
     const cv::KeyPoint& k2 = keypoints2[i2];
     const double scale = std::pow(params.scale_factor, k2.octave);
     const double ex = epipole2.x() - k2.pt.x, ey = epipole2.y() - k2.pt.y;
     if (ex * ex + ey * ey < params.min_epipole_distance2 * scale) continue;
+    positions.push_back({k2.pt.x, k2.pt.y, static_cast<int>(far_from_epipole.size())});
     far_from_epipole.push_back({i2, k2.pt.x, k2.pt.y, scale});
+    max_scale = std::max(max_scale, scale);
   }
+  const EpipolarBandGrid grid(positions, kTriangulationCellPx);
+  const double band = std::sqrt(params.epipolar_chi2) * max_scale;
   std::vector<DescriptorMatch> matches;
   std::vector<std::uint8_t> taken(keypoints2.size(), 0);
   for (int i1 : candidates1) {
@@ -361,17 +375,19 @@ std::vector<DescriptorMatch> search_for_triangulation(
     const double norm2 = line.x() * line.x() + line.y() * line.y();
     if (!(norm2 > 0.0)) continue;
     const std::uint8_t* d1 = descriptors1.ptr<std::uint8_t>(i1);
-    int best = params.max_distance + 1, best_i2 = -1;
-    for (const Candidate& c : far_from_epipole) {
-      if (taken[c.index]) continue;
+    int best = params.max_distance + 1, best_position = -1;
+    grid.for_each_near_line(line.x(), line.y(), line.z(), band, [&](const BandGridPoint& p) {
+      const Candidate& c = far_from_epipole[p.id];
+      if (taken[c.index]) return;
       const double num = line.x() * c.x + line.y() * c.y + line.z();
-      if (num * num / norm2 >= params.epipolar_chi2 * c.scale * c.scale) continue;
+      if (num * num / norm2 >= params.epipolar_chi2 * c.scale * c.scale) return;
       const int dist = hamming_distance(d1, descriptors2.ptr<std::uint8_t>(c.index));
-      if (dist > params.max_distance || dist >= best) continue;
+      if (dist > best || (dist == best && p.id > best_position)) return;
       best = dist;
-      best_i2 = c.index;
-    }
-    if (best_i2 < 0) continue;
+      best_position = p.id;
+    });
+    if (best_position < 0) continue;
+    const int best_i2 = far_from_epipole[best_position].index;
     taken[best_i2] = 1;
     matches.push_back({i1, best_i2, best});
   }

@@ -113,18 +113,19 @@ std::vector<DescriptorMatch> brute_force_reference(
   return matches;
 }
 
-TEST(SearchForTriangulation, EqualsTheBruteForceDefinitionInForwardMotion) {
-  // KITTI-like: 1242x375, forward motion with a turn, so the epipole lies inside the image and
-  // the epipolar lines run in every direction. Descriptors are few prototypes with 0-3 bits
-  // flipped, so that many pairs tie on distance and the tie rule is exercised.
+// The search against the definition for one relative motion, with keypoints spread over a
+// KITTI-sized image. Descriptors are few prototypes with 0-3 bits flipped, so that many pairs
+// tie on distance and the tie rule is exercised.
+void expect_brute_force_result(const Eigen::Matrix3d& R21, const Eigen::Vector3d& t21,
+                               std::uint64_t seed) {
   const Eigen::Matrix3d K =
       (Eigen::Matrix3d() << 718.9, 0, 607.2, 0, 718.9, 185.2, 0, 0, 1).finished();
-  const Eigen::Matrix3d R21 = SO3::exp(Eigen::Vector3d(0.01, 0.05, -0.02)).matrix();
-  const Eigen::Vector3d t21(0.1, -0.05, -1.0);
   const Eigen::Matrix3d F21 = K.inverse().transpose() * SO3::hat(t21) * R21 * K.inverse();
-  const Eigen::Vector3d e = K * t21;  // view 1's centre in view 2 (behind it, but on every line)
-  const Eigen::Vector2d epipole(e.x() / e.z(), e.y() / e.z());
-  cv::RNG rng(11);
+  // View 1's centre in view 2 lies on every epipolar line (in front of view 2 or behind it).
+  const Eigen::Vector3d e = K * t21;
+  const Eigen::Vector2d epipole = std::abs(e.z()) > 1e-9 ? Eigen::Vector2d(e.x() / e.z(), e.y() / e.z())
+                                                          : Eigen::Vector2d(1e12, 1e12);
+  cv::RNG rng(seed);
   cv::Mat prototypes(6, 32, CV_8UC1);
   rng.fill(prototypes, cv::RNG::UNIFORM, 0, 256);
   auto make = [&](int n, std::vector<cv::KeyPoint>& kps, cv::Mat& desc) {
@@ -161,6 +162,23 @@ TEST(SearchForTriangulation, EqualsTheBruteForceDefinitionInForwardMotion) {
       }
     }
   }
+}
+
+TEST(SearchForTriangulation, EqualsTheBruteForceDefinitionInForwardMotion) {
+  // Forward motion with a turn: the epipole lies inside the image and the epipolar lines run
+  // in every direction.
+  expect_brute_force_result(SO3::exp(Eigen::Vector3d(0.01, 0.05, -0.02)).matrix(),
+                            Eigen::Vector3d(0.1, -0.05, -1.0), 11);
+}
+
+TEST(SearchForTriangulation, EqualsTheBruteForceDefinitionInSidewaysAndVerticalMotion) {
+  // Sideways and vertical motion: the lines are parallel, horizontal or vertical, and the
+  // epipole lies at infinity; then a diagonal motion whose epipole lies far outside the image.
+  const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+  expect_brute_force_result(identity, Eigen::Vector3d(-1.0, 0.0, 0.0), 12);
+  expect_brute_force_result(identity, Eigen::Vector3d(0.0, 1.0, 0.0), 13);
+  expect_brute_force_result(SO3::exp(Eigen::Vector3d(0.0, 0.02, 0.01)).matrix(),
+                            Eigen::Vector3d(0.7, 0.4, 0.05), 14);
 }
 
 }  // namespace
