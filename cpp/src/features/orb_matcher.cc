@@ -27,9 +27,10 @@ void require_descriptors(const cv::Mat& d, const char* name) {
                               " of type " + std::to_string(d.type()));
 }
 
-// Cells of the triangulation search's grid: a band is at most about 15 px wide (chi2 3.84 at
-// the eighth level), so a column of cells holds little outside it.
-constexpr double kTriangulationCellPx = 16.0;
+// Strips of the triangulation search's grid. Narrower strips read fewer points outside the band
+// but search more strips: 64 px took 0.73 ms a call, 16 px 1.2-1.4 and 128 px 0.64, against
+// 1.6-2.0 ms for the scan of all pairs (1000 x 1000 keypoints, scratch timing).
+constexpr double kTriangulationStripPx = 64.0;
 
 }  // namespace
 
@@ -343,9 +344,9 @@ std::vector<DescriptorMatch> search_for_triangulation(
     const std::vector<int>& candidates1, const std::vector<cv::KeyPoint>& keypoints2,
     const cv::Mat& descriptors2, const std::vector<int>& candidates2, const Eigen::Matrix3d& F21,
     const Eigen::Vector2d& epipole2, const TriangulationSearchParams& params) {
-  // The second view's candidates away from the epipole, with their octave's scale, bucketed so
-  // that each first keypoint visits only the cells its epipolar band crosses: that test does
-  // not depend on the first keypoint. Ties on distance go to the earliest candidate in
+  // The second view's candidates away from the epipole, with their octave's scale, sorted into
+  // strips so that each first keypoint reads only the runs its epipolar band crosses: that test
+  // does not depend on the first keypoint. Ties on distance go to the earliest candidate in
   // candidates2, as in a scan in that order.
   struct Candidate {
     int index;
@@ -365,7 +366,7 @@ std::vector<DescriptorMatch> search_for_triangulation(
     far_from_epipole.push_back({i2, k2.pt.x, k2.pt.y, scale});
     max_scale = std::max(max_scale, scale);
   }
-  const EpipolarBandGrid grid(positions, kTriangulationCellPx);
+  const EpipolarBandGrid grid(positions, kTriangulationStripPx);
   const double band = std::sqrt(params.epipolar_chi2) * max_scale;
   std::vector<DescriptorMatch> matches;
   std::vector<std::uint8_t> taken(keypoints2.size(), 0);

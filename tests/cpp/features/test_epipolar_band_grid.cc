@@ -38,32 +38,34 @@ TEST(EpipolarBandGrid, VisitsEveryPointOfTheBandOnce) {
   for (int k = 0; k < 3000; ++k) {
     points.push_back({rng.uniform(0.0, 1242.0), rng.uniform(0.0, 375.0), k});
   }
-  // Points on cell bounds and on the box's far corner.
+  // Points on strip bounds and on the box's far corner.
   for (int k = 0; k < 40; ++k) {
     points.push_back({16.0 * k, 16.0 * (k % 23), static_cast<int>(points.size())});
   }
-  const EpipolarBandGrid grid(points, 16.0);
-  long visited = 0;
-  for (int trial = 0; trial < 400; ++trial) {
-    const double angle = rng.uniform(0.0, CV_PI);
-    // Lines through a point of (or near) the image, at every angle, and the exact axes.
-    double a = std::cos(angle), b = std::sin(angle);
-    if (trial % 50 == 0) a = 0.0, b = 1.0;
-    if (trial % 50 == 1) a = 1.0, b = 0.0;
-    const double x0 = rng.uniform(-200.0, 1442.0), y0 = rng.uniform(-100.0, 475.0);
-    const double scale = rng.uniform(1e-4, 1e3);  // F's lines are not normalised
-    const double half_width = rng.uniform(0.5, 20.0);
-    visited += expect_band_covered(grid, points, scale * a, scale * b, -scale * (a * x0 + b * y0),
-                                   half_width);
+  for (const double strip : {16.0, 64.0}) {
+    const EpipolarBandGrid grid(points, strip);
+    long visited = 0;
+    for (int trial = 0; trial < 400; ++trial) {
+      const double angle = rng.uniform(0.0, CV_PI);
+      // Lines through a point of (or near) the image, at every angle, and the exact axes.
+      double a = std::cos(angle), b = std::sin(angle);
+      if (trial % 50 == 0) a = 0.0, b = 1.0;
+      if (trial % 50 == 1) a = 1.0, b = 0.0;
+      const double x0 = rng.uniform(-200.0, 1442.0), y0 = rng.uniform(-100.0, 475.0);
+      const double scale = rng.uniform(1e-4, 1e3);  // F's lines are not normalised
+      const double half_width = rng.uniform(0.5, 20.0);
+      visited += expect_band_covered(grid, points, scale * a, scale * b,
+                                     -scale * (a * x0 + b * y0), half_width);
+    }
+    // The grid prunes: the bands, at most 40 px wide over an image of 1242 x 375, visit a small
+    // share of the points.
+    EXPECT_LT(visited, 400L * static_cast<long>(points.size()) / 5);
   }
-  // The grid prunes: the bands, at most 40 px wide over an image of 1242 x 375, visit a small
-  // share of the points.
-  EXPECT_LT(visited, 400L * static_cast<long>(points.size()) / 5);
 }
 
 TEST(EpipolarBandGrid, StrayPointsAndDegenerateLines) {
   std::vector<BandGridPoint> points = {{10.0, 10.0, 0}, {1e9, -1e9, 1}, {20.0, 11.0, 2}};
-  const EpipolarBandGrid grid(points, 16.0);  // larger cells, not 1e16 of them
+  const EpipolarBandGrid grid(points, 16.0);  // wider strips, not 1e8 of them
   EXPECT_EQ(expect_band_covered(grid, points, 0.0, 1.0, -10.5, 2.0), 2);
   expect_band_covered(grid, points, 1.0, 1.0, 0.0, 5.0);
   int visits = 0;

@@ -123,8 +123,9 @@ void expect_brute_force_result(const Eigen::Matrix3d& R21, const Eigen::Vector3d
   const Eigen::Matrix3d F21 = K.inverse().transpose() * SO3::hat(t21) * R21 * K.inverse();
   // View 1's centre in view 2 lies on every epipolar line (in front of view 2 or behind it).
   const Eigen::Vector3d e = K * t21;
-  const Eigen::Vector2d epipole = std::abs(e.z()) > 1e-9 ? Eigen::Vector2d(e.x() / e.z(), e.y() / e.z())
-                                                          : Eigen::Vector2d(1e12, 1e12);
+  const Eigen::Vector2d epipole = std::abs(e.z()) > 1e-9
+                                      ? Eigen::Vector2d(e.x() / e.z(), e.y() / e.z())
+                                      : Eigen::Vector2d(1e12, 1e12);
   cv::RNG rng(seed);
   cv::Mat prototypes(6, 32, CV_8UC1);
   rng.fill(prototypes, cv::RNG::UNIFORM, 0, 256);
