@@ -10,6 +10,11 @@ namespace motslam {
 std::shared_ptr<KeyFrame> Map::add_keyframe(const Frame& frame) {
   auto kf = std::make_shared<KeyFrame>(next_keyframe_id_++, frame);
   keyframes_[kf->id()] = kf;
+  if (keyframe_index_.empty() || keyframe_index_.back().first < kf->id()) {
+    keyframe_index_.emplace_back(kf->id(), kf.get());
+  } else {
+    index_keyframes();  // a loaded map whose id counter lags its keyframes
+  }
   return kf;
 }
 
@@ -61,6 +66,9 @@ void Map::erase_keyframe(const std::shared_ptr<KeyFrame>& kf) {
   }
   kf->clear_covisibility();
   keyframes_.erase(kf->id());
+  const auto entry = std::find(keyframe_index_.begin(), keyframe_index_.end(),
+                               std::pair<long, const KeyFrame*>(kf->id(), kf.get()));
+  if (entry != keyframe_index_.end()) keyframe_index_.erase(entry);
   // Observations go after the keyframe left the map, so erase_observation does not touch its
   // associations; then its features go (only its pose is read again, by the trajectory), and
   // with them its references to the points, so that points it alone observed are freed.
@@ -76,6 +84,19 @@ void Map::reset() {
   points_.clear();
   for (const auto& [id, kf] : keyframes_) kf->release_features();
   keyframes_.clear();
+  keyframe_index_.clear();
+}
+
+void Map::index_keyframes() {
+  keyframe_index_.clear();
+  keyframe_index_.reserve(keyframes_.size());
+  for (const auto& [id, kf] : keyframes_) keyframe_index_.emplace_back(id, kf.get());
+}
+
+const KeyFrame* Map::find_keyframe(long id) const {
+  const auto it = std::lower_bound(keyframe_index_.begin(), keyframe_index_.end(), id,
+                                   [](const auto& entry, long key) { return entry.first < key; });
+  return it != keyframe_index_.end() && it->first == id ? it->second : nullptr;
 }
 
 void Map::update_point(MapPoint& mp) const {
@@ -95,10 +116,7 @@ void Map::update_view(MapPoint& mp) const {
   if (mp.bad() || mp.observations().empty()) return;
   // Raw lookups: a local BA refreshes every point of its window, and shared_ptr copies per
   // observation were a large part of that.
-  auto find = [this](long id) -> const KeyFrame* {
-    const auto it = keyframes_.find(id);
-    return it == keyframes_.end() ? nullptr : it->second.get();
-  };
+  auto find = [this](long id) { return find_keyframe(id); };
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   bool any = false;
   for (const auto& [kf_id, index] : mp.observations()) {

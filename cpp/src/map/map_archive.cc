@@ -25,6 +25,7 @@ void Map::load(ArchiveReader& r, const ArchiveLoadRefs& refs) {
   next_keyframe_id_ = r.i64("map");
   next_point_id_ = r.i64("map");
   keyframes_.clear();
+  keyframe_index_.clear();
   points_.clear();
   const std::size_t nk = r.count("map keyframes", 16);
   for (std::size_t k = 0; k < nk; ++k) {
@@ -33,6 +34,7 @@ void Map::load(ArchiveReader& r, const ArchiveLoadRefs& refs) {
     if (!kf || kf->id() != id) r.fail("map keyframes", "id does not match its keyframe");
     keyframes_[id] = kf;
   }
+  index_keyframes();
   const std::size_t np = r.count("map points", 16);
   for (std::size_t k = 0; k < np; ++k) {
     const long id = r.i64("map points");

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <set>
 #include <utility>
 #include <vector>
@@ -40,7 +42,7 @@ struct Observation {
   // Set by bind(): the parameter blocks and the residual.
   double* pose = nullptr;
   double* point = nullptr;
-  std::unique_ptr<ceres::CostFunction> cost;
+  const ceres::CostFunction* cost = nullptr;  // in LocalBa's cost storage
 };
 
 // One local BA: collect() gathers the problem from the map, bind() lays out the parameters,
@@ -72,7 +74,9 @@ class LocalBa {
   double* pose_of(long kf_id) { return &pose_storage_[7 * pose_slot_.at(kf_id)]; }
   // With depth (and a virtual baseline) an observation is ORB-SLAM's stereo residual.
   static bool is_stereo(const Observation& o) { return o.stereo; }
-  std::unique_ptr<ceres::CostFunction> cost_of(const Observation& o) const;
+  // The observation's cost function, in the next free slot of the storage collect() sized:
+  // called once per observation.
+  const ceres::CostFunction* cost_of(const Observation& o);
   // chi2 of a bound observation at the current parameters (infinity when behind the camera).
   static double chi2_of(const Observation& o);
 
@@ -84,6 +88,11 @@ class LocalBa {
   std::map<long, std::shared_ptr<KeyFrame>> local_, fixed_;
   std::vector<std::shared_ptr<MapPoint>> points_;  // ascending id
   std::vector<Observation> obs_;
+  // The cost functions in two arrays that collect() sizes (they can be neither copied nor
+  // moved): one allocation each instead of one per observation.
+  std::unique_ptr<std::optional<ReprojectionError>[]> mono_costs_;
+  std::unique_ptr<std::optional<DepthReprojectionError>[]> stereo_costs_;
+  size_t n_mono_costs_ = 0, n_stereo_costs_ = 0;
   std::set<long> constant_;
   std::unique_ptr<ObjectBundleAdjustment> fg_;
   std::map<long, int> pose_slot_;
@@ -108,44 +117,75 @@ bool LocalBa::collect(const KeyFrame& kf, const std::map<long, std::shared_ptr<K
              seen.end());
   points_.reserve(seen.size());
   for (const auto* mp : seen) points_.push_back(*mp);
+  // Every observation of the window's points once, flat: the two passes below read it instead
+  // of walking each point's tree twice.
+  struct Sighting {
+    long kf_id;
+    int index, point_slot;
+  };
+  std::vector<Sighting> sightings;
+  for (size_t slot = 0; slot < points_.size(); ++slot) {
+    for (const auto& [kf_id, index] : points_[slot]->observations()) {
+      sightings.push_back({kf_id, index, static_cast<int>(slot)});
+    }
+  }
+  std::vector<long> local_ids;
+  local_ids.reserve(local_.size());
+  for (const auto& [id, k] : local_) local_ids.push_back(id);
+  auto is_local = [&](long id) {
+    return std::binary_search(local_ids.begin(), local_ids.end(), id);
+  };
   // Fixed keyframes: the others observing the local points (ORB-SLAM's second ring), at most
   // max_fixed_keyframes_ba of them (< 0: twice the free ones), those seeing most points first
   // (the lower id on ties); observations by the rest are left out.
-  std::map<long, int> seen_by;
-  for (const auto& mp : points_) {
-    for (const auto& [kf_id, index] : mp->observations()) {
-      if (!local_.count(kf_id) && map_.keyframes().count(kf_id)) ++seen_by[kf_id];
-    }
+  std::vector<long> outside;
+  for (const Sighting& s : sightings) {
+    if (!is_local(s.kf_id) && map_.find_keyframe(s.kf_id)) outside.push_back(s.kf_id);
   }
+  std::sort(outside.begin(), outside.end());
   const int max_fixed = config_.max_fixed_keyframes_ba >= 0
                             ? config_.max_fixed_keyframes_ba
                             : 2 * static_cast<int>(local_.size());
-  std::vector<std::pair<int, long>> ring;
-  for (const auto& [id, n] : seen_by) ring.emplace_back(-n, id);
+  std::vector<std::pair<int, long>> ring;  // (-points seen, id)
+  for (size_t k = 0; k < outside.size();) {
+    size_t end = k;
+    while (end < outside.size() && outside[end] == outside[k]) ++end;
+    ring.emplace_back(-static_cast<int>(end - k), outside[k]);
+    k = end;
+  }
   std::sort(ring.begin(), ring.end());
   for (const auto& [n, id] : ring) {
     if (static_cast<int>(fixed_.size()) >= max_fixed) break;
     fixed_[id] = map_.keyframe(id);
   }
   result.dropped_fixed_keyframes = static_cast<int>(ring.size() - fixed_.size());
-  int point_slot = 0;  // the point's place in points_, which bind() lays out in this order
-  for (const auto& mp : points_) {
-    for (const auto& [kf_id, index] : mp->observations()) {
-      auto it = local_.find(kf_id);
-      if (it == local_.end() && (it = fixed_.find(kf_id)) == fixed_.end()) continue;
-      const Frame& f = it->second->frame();
-      Observation& o = obs_.emplace_back();
-      o.kf_id = kf_id;
-      o.point_id = mp->id();
-      o.point_slot = point_slot;
-      o.index = index;
-      o.uv = f.uv(index);
-      o.inv_sigma = std::sqrt(f.inv_sigma2(index));
-      o.stereo = use_depth_ && f.has_depth(index);
-      if (o.stereo) o.depth = f.depth(index);
-    }
-    ++point_slot;
+  // The window's keyframes, local and fixed, by id.
+  std::vector<std::pair<long, const KeyFrame*>> window_frames;
+  for (const auto* group : {&local_, &fixed_}) {
+    for (const auto& [id, k] : *group) window_frames.emplace_back(id, k.get());
   }
+  std::sort(window_frames.begin(), window_frames.end());
+  size_t n_stereo = 0;
+  for (const Sighting& s : sightings) {
+    const auto it = std::lower_bound(window_frames.begin(), window_frames.end(),
+                                     std::pair<long, const KeyFrame*>(s.kf_id, nullptr));
+    if (it == window_frames.end() || it->first != s.kf_id) continue;
+    const Frame& f = it->second->frame();
+    Observation& o = obs_.emplace_back();
+    o.kf_id = s.kf_id;
+    o.point_id = points_[static_cast<size_t>(s.point_slot)]->id();
+    o.point_slot = s.point_slot;
+    o.index = s.index;
+    o.uv = f.uv(s.index);
+    o.inv_sigma = std::sqrt(f.inv_sigma2(s.index));
+    o.stereo = use_depth_ && f.has_depth(s.index);
+    if (o.stereo) {
+      o.depth = f.depth(s.index);
+      ++n_stereo;
+    }
+  }
+  mono_costs_ = std::make_unique<std::optional<ReprojectionError>[]>(obs_.size() - n_stereo);
+  stereo_costs_ = std::make_unique<std::optional<DepthReprojectionError>[]>(n_stereo);
   // Gauge: the map's first keyframe stays put; without it or any fixed keyframe, the oldest
   // local one does.
   const long origin = map_.keyframes().begin()->first;
@@ -204,12 +244,12 @@ void LocalBa::bind() {
   }
 }
 
-std::unique_ptr<ceres::CostFunction> LocalBa::cost_of(const Observation& o) const {
+const ceres::CostFunction* LocalBa::cost_of(const Observation& o) {
   if (o.stereo) {
-    return std::make_unique<DepthReprojectionError>(config_.camera, o.uv, o.depth, bf_,
-                                                    o.inv_sigma);
+    return &stereo_costs_[n_stereo_costs_++].emplace(config_.camera, o.uv, o.depth, bf_,
+                                                     o.inv_sigma);
   }
-  return std::make_unique<ReprojectionError>(config_.camera, o.uv, o.inv_sigma);
+  return &mono_costs_[n_mono_costs_++].emplace(config_.camera, o.uv, o.inv_sigma);
 }
 
 double LocalBa::chi2_of(const Observation& o) {
@@ -232,7 +272,7 @@ bool LocalBa::solve(bool robust, int iterations, const std::atomic<bool>* abort)
   for (const auto& o : obs_) {
     if (!o.valid) continue;
     const double huber = !robust ? 0.0 : is_stereo(o) ? kHuberStereo : kHuberMono;
-    problem->add_residual(o.cost.get(), huber, {o.pose, o.point});
+    problem->add_residual(o.cost, huber, {o.pose, o.point});
   }
   if (fg_) fg_->add_residuals(*problem, robust ? kHuberMono : 0.0);
   if (problem->num_residuals() == 0) return false;

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "motslam/map/keyframe.h"
@@ -57,6 +58,10 @@ class Map {
   void update_covisibility(KeyFrame& kf);
 
   std::shared_ptr<KeyFrame> keyframe(long id) const;
+  /// The keyframe `id` while it is in the map, else null: a binary search of a contiguous
+  /// index, for loops over many observations (Map::keyframe walks the tree and copies a
+  /// shared pointer).
+  const KeyFrame* find_keyframe(long id) const;
   std::shared_ptr<MapPoint> point(long id) const;
   const std::map<long, std::shared_ptr<KeyFrame>>& keyframes() const { return keyframes_; }
   const std::map<long, std::shared_ptr<MapPoint>>& points() const { return points_; }
@@ -70,9 +75,13 @@ class Map {
   void load(ArchiveReader& r, const ArchiveLoadRefs& refs);
 
  private:
+  // Rebuilds keyframe_index_ from keyframes_.
+  void index_keyframes();
+
   int min_weight_;
   long next_keyframe_id_ = 0, next_point_id_ = 0;
   std::map<long, std::shared_ptr<KeyFrame>> keyframes_;
+  std::vector<std::pair<long, const KeyFrame*>> keyframe_index_;  // keyframes_, ascending id
   std::map<long, std::shared_ptr<MapPoint>> points_;
 };
 
