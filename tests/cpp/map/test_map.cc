@@ -113,6 +113,29 @@ TEST(Map, ErasingObservationsKeepsDepthPointsWithOneView) {
   EXPECT_EQ(map.num_points(), 0);
 }
 
+TEST(Map, FindsExactlyTheKeyframesInTheMap) {
+  Map map;
+  const Frame f = make_frame(0);
+  std::vector<std::shared_ptr<KeyFrame>> kfs;
+  for (int k = 0; k < 6; ++k) kfs.push_back(map.add_keyframe(f));
+  map.erase_keyframe(kfs[2]);
+  map.erase_keyframe(kfs[5]);
+  for (int k = 0; k < 6; ++k) {
+    const bool in_map = k != 2 && k != 5;
+    EXPECT_EQ(map.find_keyframe(kfs[k]->id()), in_map ? kfs[k].get() : nullptr) << k;
+    EXPECT_EQ(map.keyframe(kfs[k]->id()).get(), map.find_keyframe(kfs[k]->id()));
+  }
+  EXPECT_EQ(map.find_keyframe(-1), nullptr);
+  EXPECT_EQ(map.find_keyframe(99), nullptr);
+  auto later = map.add_keyframe(f);  // after the erased last one
+  EXPECT_EQ(map.find_keyframe(later->id()), later.get());
+  map.reset();
+  EXPECT_EQ(map.find_keyframe(kfs[0]->id()), nullptr);
+  EXPECT_EQ(map.find_keyframe(later->id()), nullptr);
+  auto fresh = map.add_keyframe(f);
+  EXPECT_EQ(map.find_keyframe(fresh->id()), fresh.get());
+}
+
 TEST(Map, PointViewPredictsTheScaleRange) {
   Map map;
   const Frame f = make_frame(0, 10.0f);
