@@ -90,7 +90,8 @@ if(MOTSLAM_BUILD_TESTS)
   endif()
   if(MOTSLAM_SANITIZE_THREAD)
     # Only the tests that run two threads: the ThreadSanitizer build stays short.
-    add_executable(motslam_tsan_tests ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/slam/test_mapping_thread.cc)
+    add_executable(motslam_tsan_tests ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/slam/test_mapping_thread.cc
+                                     ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/features/test_worker_threads.cc)
     target_link_libraries(motslam_tsan_tests PRIVATE motslam_core GTest::gtest GTest::gtest_main)
     target_include_directories(motslam_tsan_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
     target_compile_options(motslam_tsan_tests PRIVATE ${MOTSLAM_WARNINGS})

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The threaded local mapping (Config.mapping "thread") under ThreadSanitizer: the engine and the
-# GoogleTest file of the mapping thread (tests/cpp/slam/test_mapping_thread.cc: tracking, BAs
-# interrupted by new keyframes, save while busy, destruction mid-BA, a concurrent reader), built
+# GoogleTest files of the mapping thread (tests/cpp/slam/test_mapping_thread.cc: tracking, BAs
+# interrupted by new keyframes, save while busy, destruction mid-BA, a concurrent reader) and of
+# the extractor's helper threads (tests/cpp/features/test_worker_threads.cc), built
 # with -fsanitize=thread in build/tsan (or $MOTSLAM_TSAN_BUILD). Only that test target is built,
 # not the Python extension nor the other tests, to keep the stage short. Any report fails it.
 #

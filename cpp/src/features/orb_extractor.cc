@@ -12,8 +12,6 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
-#include <system_error>
-#include <thread>
 
 #include "motslam/features/fast_cells.h"
 
@@ -346,8 +344,9 @@ OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) con
 
   // The levels are independent: this thread and up to cv::getNumThreads() - 1 helpers take
   // them in turn, each into its own slot, joined in level order, so the output does not depend
-  // on the thread count or the schedule. Plain std::threads rather than cv::parallel_for_:
-  // ThreadSanitizer (scripts/tsan.sh) cannot see the synchronisation inside OpenCV's pool.
+  // on the thread count or the schedule. Own threads (worker_threads.h) rather than
+  // cv::parallel_for_: ThreadSanitizer (scripts/tsan.sh) cannot see the synchronisation inside
+  // OpenCV's pool.
   const int L = config_.n_levels;
   std::vector<OrbFeatures> levels(L);
   std::vector<std::exception_ptr> errors(L);
@@ -361,19 +360,7 @@ OrbFeatures OrbExtractor::extract(const cv::Mat& image, const cv::Mat& mask) con
       }
     }
   };
-  const int n_helpers = std::max(0, std::min(cv::getNumThreads(), L) - 1);
-  std::vector<std::thread> helpers;
-  helpers.reserve(static_cast<std::size_t>(n_helpers));
-  for (int k = 0; k < n_helpers; ++k) {
-    // A thread the system refuses is no error: the threads already started take its levels.
-    try {
-      helpers.emplace_back(work);
-    } catch (const std::system_error&) {
-      break;
-    }
-  }
-  work();
-  for (std::thread& t : helpers) t.join();
+  workers_->run(std::max(0, std::min(cv::getNumThreads(), L) - 1), work);
   for (const std::exception_ptr& e : errors) {
     if (e) std::rethrow_exception(e);
   }

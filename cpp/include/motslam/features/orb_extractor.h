@@ -7,7 +7,10 @@
 
 #include <opencv2/core.hpp>
 
+#include <memory>
 #include <vector>
+
+#include "motslam/features/worker_threads.h"
 
 namespace motslam {
 
@@ -90,6 +93,9 @@ class OrbExtractor {
   OrbConfig config_;
   std::vector<double> scale_factors_, inv_scale_factors_, level_sigma2_, inv_level_sigma2_;
   std::vector<int> features_per_level_;
+  // The levels' helper threads; copies of the extractor share them (one extract at a time
+  // uses them, a concurrent one runs its levels alone).
+  std::shared_ptr<WorkerThreads> workers_ = std::make_shared<WorkerThreads>();
 };
 
 /// The level-0 pixel of pixel `p` of a pyramid level of size `level_size` over an image of size
