@@ -31,6 +31,7 @@ SOURCES = ROOT / "cpp" / "src"
 #: (class, member) -> why it is not in the file.
 NOT_SAVED: dict[tuple[str, str], str] = {
     ("Frame", "grid_"): "rebuilt from the keypoints by load_features; copies share the features",
+    ("Map", "keyframe_index_"): "rebuilt from keyframes_ by load (index_keyframes)",
     ("Tracker", "config_"): "settings: the System is rebuilt from the file's Config",
     ("Tracker", "map_"): "a reference to the System's Map, which saves itself",
     ("Tracker", "optimizer_"): "no state: made from the Config",
