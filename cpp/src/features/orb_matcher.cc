@@ -27,9 +27,9 @@ void require_descriptors(const cv::Mat& d, const char* name) {
                               " of type " + std::to_string(d.type()));
 }
 
-// Strips of the triangulation search's grid. Narrower strips read fewer points outside the band
-// but search more strips: 64 px took 0.73 ms a call, 16 px 1.2-1.4 and 128 px 0.64, against
-// 1.6-2.0 ms for the scan of all pairs (1000 x 1000 keypoints, scratch timing).
+// Strips of the triangulation search's grid: narrower strips read fewer points outside the band
+// but search more strips (timings in docs/experiments.md, "The extractor's helper threads, the
+// triangulation search and the BA's bookkeeping").
 constexpr double kTriangulationStripPx = 64.0;
 
 }  // namespace
@@ -349,8 +349,8 @@ std::vector<DescriptorMatch> search_for_triangulation(
   // does not depend on the first keypoint. Ties on distance go to the earliest candidate in
   // candidates2, as in a scan in that order.
   struct Candidate {
-    int index;
-    double x, y, scale;
+    int index;  // in keypoints2
+    double scale;
   };
   std::vector<Candidate> far_from_epipole;
   std::vector<BandGridPoint> positions;
@@ -363,7 +363,7 @@ std::vector<DescriptorMatch> search_for_triangulation(
     const double ex = epipole2.x() - k2.pt.x, ey = epipole2.y() - k2.pt.y;
     if (ex * ex + ey * ey < params.min_epipole_distance2 * scale) continue;
     positions.push_back({k2.pt.x, k2.pt.y, static_cast<int>(far_from_epipole.size())});
-    far_from_epipole.push_back({i2, k2.pt.x, k2.pt.y, scale});
+    far_from_epipole.push_back({i2, scale});
     max_scale = std::max(max_scale, scale);
   }
   const EpipolarBandGrid grid(positions, kTriangulationStripPx);
@@ -380,7 +380,7 @@ std::vector<DescriptorMatch> search_for_triangulation(
     grid.for_each_near_line(line.x(), line.y(), line.z(), band, [&](const BandGridPoint& p) {
       const Candidate& c = far_from_epipole[p.id];
       if (taken[c.index]) return;
-      const double num = line.x() * c.x + line.y() * c.y + line.z();
+      const double num = line.x() * p.x + line.y() * p.y + line.z();
       if (num * num / norm2 >= params.epipolar_chi2 * c.scale * c.scale) return;
       const int dist = hamming_distance(d1, descriptors2.ptr<std::uint8_t>(c.index));
       if (dist > best || (dist == best && p.id > best_position)) return;

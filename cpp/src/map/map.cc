@@ -66,9 +66,8 @@ void Map::erase_keyframe(const std::shared_ptr<KeyFrame>& kf) {
   }
   kf->clear_covisibility();
   keyframes_.erase(kf->id());
-  const auto entry = std::find(keyframe_index_.begin(), keyframe_index_.end(),
-                               std::pair<long, const KeyFrame*>(kf->id(), kf.get()));
-  if (entry != keyframe_index_.end()) keyframe_index_.erase(entry);
+  const auto entry = index_entry(kf->id());
+  if (entry != keyframe_index_.end() && entry->first == kf->id()) keyframe_index_.erase(entry);
   // Observations go after the keyframe left the map, so erase_observation does not touch its
   // associations; then its features go (only its pose is read again, by the trajectory), and
   // with them its references to the points, so that points it alone observed are freed.
@@ -93,9 +92,13 @@ void Map::index_keyframes() {
   for (const auto& [id, kf] : keyframes_) keyframe_index_.emplace_back(id, kf.get());
 }
 
+std::vector<std::pair<long, const KeyFrame*>>::const_iterator Map::index_entry(long id) const {
+  return std::lower_bound(keyframe_index_.begin(), keyframe_index_.end(), id,
+                          [](const auto& entry, long key) { return entry.first < key; });
+}
+
 const KeyFrame* Map::find_keyframe(long id) const {
-  const auto it = std::lower_bound(keyframe_index_.begin(), keyframe_index_.end(), id,
-                                   [](const auto& entry, long key) { return entry.first < key; });
+  const auto it = index_entry(id);
   return it != keyframe_index_.end() && it->first == id ? it->second : nullptr;
 }
 
@@ -114,21 +117,18 @@ void Map::update_point(MapPoint& mp) const {
 
 void Map::update_view(MapPoint& mp) const {
   if (mp.bad() || mp.observations().empty()) return;
-  // Raw lookups: a local BA refreshes every point of its window, and shared_ptr copies per
-  // observation were a large part of that.
-  auto find = [this](long id) { return find_keyframe(id); };
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   bool any = false;
   for (const auto& [kf_id, index] : mp.observations()) {
-    const KeyFrame* kf = find(kf_id);
+    const KeyFrame* kf = find_keyframe(kf_id);
     if (!kf) continue;
     normal += (mp.p_w() - kf->frame().centre()).normalized();
     any = true;
   }
   if (!any) return;
-  const KeyFrame* ref = find(mp.reference_keyframe_id());
+  const KeyFrame* ref = find_keyframe(mp.reference_keyframe_id());
   if (!ref || !mp.observed_by(ref->id())) {
-    ref = find(mp.observations().begin()->first);
+    ref = find_keyframe(mp.observations().begin()->first);
     if (!ref) return;
     mp.set_reference_keyframe_id(ref->id());
   }

@@ -138,8 +138,8 @@ PoseOptimizationResult PoseOptimizer::optimize(
     const double huber = pass < options_.robust_passes ? options_.huber_delta : 0.0;
     const PoseLevenbergMarquardtResult solved =
         ceres_pass ? ceres_pass->solve(start, used, huber)
-                           : solve_pose_levenberg_marquardt(camera_, start, correspondences, used,
-                                                            huber, options_.iterations_per_pass);
+                   : solve_pose_levenberg_marquardt(camera_, start, correspondences, used, huber,
+                                                    options_.iterations_per_pass);
     if (!solved.usable) {
       ok = false;
       break;

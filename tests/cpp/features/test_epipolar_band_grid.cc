@@ -72,7 +72,6 @@ TEST(EpipolarBandGrid, StrayPointsAndDegenerateLines) {
   grid.for_each_near_line(0.0, 0.0, 1.0, 5.0, [&](const BandGridPoint&) { ++visits; });
   EXPECT_EQ(visits, 0) << "a = b = 0 is no line";
   const EpipolarBandGrid none({}, 16.0);
-  EXPECT_TRUE(none.empty());
   none.for_each_near_line(0.0, 1.0, 0.0, 5.0, [&](const BandGridPoint&) { ++visits; });
   EXPECT_EQ(visits, 0);
   EXPECT_THROW(EpipolarBandGrid(points, 0.0), std::invalid_argument);

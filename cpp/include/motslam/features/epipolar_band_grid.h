@@ -21,8 +21,8 @@ struct BandGridPoint {
 class EpipolarBandGrid {
  public:
   /// Sorts `points` (finite coordinates) into columns and into rows of `strip_size` px (> 0)
-  /// over their bounding box, in wider strips where that box would need more strips than
-  /// points.
+  /// over their bounding box, in wider strips where that box would need over 16 more strips
+  /// than points.
   EpipolarBandGrid(const std::vector<BandGridPoint>& points, double strip_size);
 
   /// Calls visit(point) for every point whose distance to the line a x + b y + c = 0 is below
@@ -30,8 +30,6 @@ class EpipolarBandGrid {
   /// caller applies its exact test). Nothing is visited when a = b = 0.
   template <typename Visit>
   void for_each_near_line(double a, double b, double c, double half_width, Visit&& visit) const;
-
-  bool empty() const { return by_column_.points.empty(); }
 
  private:
   // One direction's strips: strip k holds the points with floor((u - min_u) / size) = k, sorted

@@ -77,6 +77,8 @@ class Map {
  private:
   // Rebuilds keyframe_index_ from keyframes_.
   void index_keyframes();
+  // The first entry of keyframe_index_ whose id is not below `id`.
+  std::vector<std::pair<long, const KeyFrame*>>::const_iterator index_entry(long id) const;
 
   int min_weight_;
   long next_keyframe_id_ = 0, next_point_id_ = 0;
